@@ -1,0 +1,130 @@
+"""Robust first and second time derivatives of recorded signals (for thesis eq. 4.5).
+
+The forcing-term target of eq. 4.5 needs y, dy/dt and d2y/dt2 of a *recorded*
+demonstration.  Finite differences amplify measurement noise by 1/dt (first
+derivative) and 1/dt^2 (second), which at 1 kHz turns micrometre noise into huge
+accelerations.  Two smoothing differentiators are offered:
+
+* ``"savgol"`` (default on uniform sampling): a Savitzky-Golay filter
+  (scipy.signal.savgol_filter) fits a local polynomial of degree ``polyorder`` over a
+  window and differentiates it analytically.  It is exact for polynomials up to that
+  degree, linear and fast; the window sets the noise/bias trade-off.
+* ``"spline"``: a cubic smoothing spline (scipy.interpolate.make_smoothing_spline) whose
+  smoothing parameter is chosen by generalised cross-validation; it needs no window and
+  handles non-uniform sampling.
+* ``"gradient"``: plain second-order central differences (np.gradient), for clean
+  synthetic data only.
+
+All functions take t (N,) in s and Y (N,) or (N, D) in any unit u and return
+(dY/dt in u/s, d2Y/dt2 in u/s^2) with the shape of Y.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import make_smoothing_spline
+from scipy.signal import savgol_filter
+
+#: Relative spread of the sample spacing below which t is treated as uniform.
+UNIFORM_RTOL = 1e-3
+
+
+def _as_2d(t, Y):
+    t = np.asarray(t, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    squeeze = Y.ndim == 1
+    if squeeze:
+        Y = Y[:, None]
+    if t.ndim != 1 or Y.ndim != 2 or Y.shape[0] != t.shape[0]:
+        raise ValueError(f"t must be (N,) and Y (N,) or (N, D); got t{t.shape}, Y{Y.shape}")
+    if t.size < 3:
+        raise ValueError(f"need at least 3 samples to differentiate, got {t.size}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("t must be strictly increasing")
+    return t, Y, squeeze
+
+
+def is_uniform(t: np.ndarray, rtol: float = UNIFORM_RTOL) -> bool:
+    """True if the spacing of t (s) varies by less than rtol of its mean."""
+    dt = np.diff(np.asarray(t, dtype=float))
+    return bool(np.ptp(dt) <= rtol * abs(dt.mean()))
+
+
+def default_window(n: int, polyorder: int = 3) -> int:
+    """Default Savitzky-Golay window: ~2 % of the record, odd, >= polyorder + 2 (samples).
+
+    2 % (21 samples for a 1 s record at 1 kHz) keeps the bias on a minimum-jerk motion
+    below 1e-4 of its amplitude in acceleration while averaging white noise ~4.5x.
+    """
+    w = max(polyorder + 2, int(round(0.02 * n)))
+    w += 1 - w % 2
+    if w > n:
+        w = n if n % 2 else n - 1
+    return w
+
+
+def savgol_derivatives(t, Y, window: int | None = None, polyorder: int = 3):
+    """Savitzky-Golay first and second derivatives on a uniform time base.
+
+    window: odd window length in samples (default ``default_window``);
+    polyorder: local polynomial degree (>= 2 so that the second derivative exists).
+    """
+    t, Y, squeeze = _as_2d(t, Y)
+    if not is_uniform(t):
+        raise ValueError("savgol_derivatives needs uniform sampling of t; use method='spline'")
+    if polyorder < 2:
+        raise ValueError(f"polyorder must be >= 2 for a second derivative, got {polyorder}")
+    n = t.size
+    if window is None:
+        window = default_window(n, polyorder)
+    if window % 2 == 0 or window <= polyorder or window > n:
+        raise ValueError(
+            f"window must be odd, > polyorder ({polyorder}) and <= N ({n}); got {window}")
+    dt = (t[-1] - t[0]) / (n - 1)
+    yd = savgol_filter(Y, window, polyorder, deriv=1, delta=dt, axis=0, mode="interp")
+    ydd = savgol_filter(Y, window, polyorder, deriv=2, delta=dt, axis=0, mode="interp")
+    if squeeze:
+        return yd[:, 0], ydd[:, 0]
+    return yd, ydd
+
+
+def spline_derivatives(t, Y, lam: float | None = None):
+    """Derivatives of a cubic smoothing spline (GCV-chosen smoothing unless lam given)."""
+    t, Y, squeeze = _as_2d(t, Y)
+    if t.size < 5:
+        raise ValueError(f"spline_derivatives needs at least 5 samples, got {t.size}")
+    yd = np.empty_like(Y)
+    ydd = np.empty_like(Y)
+    for d in range(Y.shape[1]):
+        spl = make_smoothing_spline(t, Y[:, d], lam=lam)
+        yd[:, d] = spl.derivative(1)(t)
+        ydd[:, d] = spl.derivative(2)(t)
+    if squeeze:
+        return yd[:, 0], ydd[:, 0]
+    return yd, ydd
+
+
+def gradient_derivatives(t, Y):
+    """Second-order central differences (no smoothing): np.gradient applied twice."""
+    t, Y, squeeze = _as_2d(t, Y)
+    yd = np.gradient(Y, t, axis=0, edge_order=2)
+    ydd = np.gradient(yd, t, axis=0, edge_order=2)
+    if squeeze:
+        return yd[:, 0], ydd[:, 0]
+    return yd, ydd
+
+
+def derivatives(t, Y, method: str = "auto", **kwargs):
+    """dY/dt and d2Y/dt2 of a recorded signal.
+
+    method: "auto" (Savitzky-Golay on uniform sampling, smoothing spline otherwise),
+    "savgol", "spline" or "gradient"; kwargs go to the chosen function.
+    """
+    if method == "auto":
+        method = "savgol" if is_uniform(np.asarray(t, dtype=float)) else "spline"
+    if method == "savgol":
+        return savgol_derivatives(t, Y, **kwargs)
+    if method == "spline":
+        return spline_derivatives(t, Y, **kwargs)
+    if method == "gradient":
+        return gradient_derivatives(t, Y)
+    raise ValueError(f"method must be 'auto', 'savgol', 'spline' or 'gradient', got {method!r}")

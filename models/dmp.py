@@ -1,0 +1,445 @@
+"""Standard discrete Dynamic Movement Primitive (thesis ch. 4, eq. 4.1-4.7; Schaal [7]).
+
+Transformation system (eq. 4.2, the first-order form of eq. 4.1), per dimension d:
+
+    tau * dz/dt = alpha * (beta * (g - y) - z) + f(x)
+    tau * dy/dt = z
+
+forcing term (eq. 4.3) and canonical system (eq. 4.4, see ``models.canonical``):
+
+    f(x) = sum_i w_i psi_i(x) / sum_i psi_i(x) * x * s,    tau dx/dt = -alpha_x x
+
+where the *scale* s is (g - y0) in the thesis.  A demonstration whose start and goal
+nearly coincide (a force profile, a closed loop) makes (g - y0) ~ 0: the learned weights
+then explode and a new goal multiplies them by an arbitrary ratio (field notes §6).  The
+scale is therefore chosen per dimension at learning time (``scale_mode``):
+
+* ``"goal"``      s = g - y0 of the rollout (thesis eq. 4.3) - if the demo's
+                  |g - y0| > ``scale_threshold`` * (peak-to-peak amplitude of the demo);
+* ``"amplitude"`` s = the demo's peak-to-peak amplitude, fixed - otherwise;
+* ``"none"``      s = 1 - for a constant demo dimension (amplitude ~ 0).
+
+Default threshold 0.1: a goal change of one demo amplitude then scales the forcing by at
+most 10x.  With ``"amplitude"``/``"none"`` the learned shape is replayed at its demo size
+on top of the new start-to-goal attractor motion, and g = y0 stays finite.
+
+Weights are learned from f_target (eq. 4.5), by locally weighted regression
+(``method="lwr"``, eq. 4.6-4.7 as in the thesis: one weighted scalar regression per
+kernel) or by global ridge-regularised least squares on the normalised bases
+(``method="ls"``, the better approximator on the same bases, field notes §6).
+
+Integration is semi-implicit (symplectic) Euler at a fixed step dt:
+
+    z_{k+1} = z_k + dt/tau * (alpha (beta (g - y_k) - z_k) + f(x_k) + c_k)
+    y_{k+1} = y_k + dt/tau * z_{k+1},        x_{k+1} = x_k exp(-alpha_x dt / tau)
+
+(c_k: an optional additive coupling term, used by the force-coupled DMP).  Because the
+system is linear in (y, z) with a precomputable input, ``rollout`` evaluates exactly this
+recursion with a second-order IIR filter (scipy.signal.lfilter, in C) instead of a Python
+loop; ``step`` performs one step of the same recursion for a 1 kHz LeafSystem.
+
+Units: t, tau, dt in s; y, g in the demonstration's units u; dy/dt in u/s; alpha,
+beta, alpha_x dimensionless.  Shapes: arrays of samples are (N, n_dims).
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from scipy.signal import lfilter
+
+from models.canonical import GaussianBasis, default_alpha_x, phase, phase_step_factor
+from models.derivatives import derivatives
+
+#: Fewest samples accepted in a demonstration (a Savitzky-Golay window of 5 + margin).
+MIN_SAMPLES = 10
+#: |g - y0| / amplitude below which a dimension is not scaled by (g - y0).
+DEFAULT_SCALE_THRESHOLD = 0.1
+#: Relative ridge on the least-squares normal equations (conditioning only).
+RIDGE = 1e-10
+SCALE_MODES = ("goal", "amplitude", "none")
+
+
+# --------------------------------------------------------------------------- helpers
+def validate_demo(t, Y, name: str = "Y", min_samples: int = MIN_SAMPLES):
+    """Check a demonstration and return (t (N,), Y (N, D)) as float arrays.
+
+    Raises ValueError naming the problem: too few samples (minimum ``min_samples``),
+    NaN/inf in t or Y (with the first sample index), a time base that is not strictly
+    increasing (with the first offending index), or mismatched shapes.
+    """
+    t = np.asarray(t, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    if t.ndim != 1:
+        raise ValueError(f"t must be a 1-D array of times (s), got shape {t.shape}")
+    if Y.ndim != 2:
+        raise ValueError(f"{name} must be (N,) or (N, n_dims), got shape {Y.shape}")
+    if Y.shape[0] != t.shape[0]:
+        raise ValueError(f"{name} has {Y.shape[0]} samples but t has {t.shape[0]}")
+    if t.size < min_samples:
+        raise ValueError(
+            f"demonstration too short: {t.size} samples, need at least {min_samples}")
+    bad = ~np.isfinite(t)
+    if bad.any():
+        raise ValueError(f"t contains NaN/inf (first at index {int(np.argmax(bad))})")
+    bad = ~np.isfinite(Y)
+    if bad.any():
+        i, d = np.argwhere(bad)[0]
+        raise ValueError(f"{name} contains NaN/inf (first at index {i}, dimension {d})")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0))
+        raise ValueError(
+            f"t must be strictly increasing (non-monotonic time base: "
+            f"t[{i + 1}] = {t[i + 1]!r} <= t[{i}] = {t[i]!r})")
+    return t, Y
+
+
+def choose_scale_modes(y0, goal, amplitude, threshold: float = DEFAULT_SCALE_THRESHOLD):
+    """Per-dimension scale mode from the demo's start, goal and amplitude (see module doc)."""
+    y0, goal, amplitude = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (y0, goal, amplitude))
+    modes = []
+    for a, s, g in zip(amplitude, y0, goal):
+        tiny = 1e-12 * max(1.0, abs(s), abs(g))  # amplitude ~ 0: a constant dimension
+        if a <= tiny:
+            modes.append("none")
+        elif abs(g - s) > threshold * a:
+            modes.append("goal")
+        else:
+            modes.append("amplitude")
+    return modes
+
+
+def scale_factors(modes: Sequence[str], y0, goal, amplitude) -> np.ndarray:
+    """The factor s of eq. 4.3 per dimension for the given start y0 and goal."""
+    y0, goal, amplitude = (np.asarray(a, dtype=float) for a in (y0, goal, amplitude))
+    s = np.ones(len(modes))
+    for d, m in enumerate(modes):
+        if m == "goal":
+            s[d] = goal[d] - y0[d]
+        elif m == "amplitude":
+            s[d] = amplitude[d]
+    return s
+
+
+def regress_weights(design: np.ndarray, target: np.ndarray, method: str = "ls",
+                    basis_weights: np.ndarray | None = None, ridge: float = RIDGE):
+    """Weights w (D, k) with design @ w[d] ~ target[:, d].
+
+    design: (N, k) matrix; for ``"ls"`` its rows are psi_i/sum psi * xi (xi = x * s);
+    target: (N, D).  ``"lwr"`` (eq. 4.6-4.7) needs ``basis_weights`` (N, k), the raw
+    kernel activations psi_i, and a design whose column i is xi for every i; it solves
+    w_i = sum_t psi_i xi f / sum_t psi_i xi^2 for each kernel independently.
+    """
+    if method == "ls":
+        G = design.T @ design
+        lam = ridge * max(np.trace(G) / G.shape[0], 1e-300)
+        G[np.diag_indices_from(G)] += lam
+        return np.linalg.solve(G, design.T @ target).T
+    if method == "lwr":
+        if basis_weights is None:
+            raise ValueError("lwr needs basis_weights (the kernel activations psi)")
+        xi = design[:, :1]  # (N, 1), the same regressor for every kernel
+        num = basis_weights.T @ (xi * target)        # (k, D)
+        den = basis_weights.T @ (xi**2)             # (k, 1)
+        return (num / np.maximum(den, 1e-300)).T
+    raise ValueError(f"method must be 'lwr' or 'ls', got {method!r}")
+
+
+def integrate_transformation(alpha: float, beta: float, tau: float, dt: float,
+                             y0: np.ndarray, z0: np.ndarray, goal: np.ndarray,
+                             u: np.ndarray):
+    """Semi-implicit Euler solution of eq. 4.2 driven by an additive input u.
+
+    u: (n, D), the sum of forcing and coupling terms at each sample (in u, like the
+    right-hand side of tau dz/dt); y0, z0, goal: (D,).  Returns Y, Z (n, D), sample k at
+    t = k dt.  Evaluates the recursion (module doc) in closed form through lfilter: with
+    A the 2x2 step matrix, Cayley-Hamilton gives
+    X_{k+2} = tr(A) X_{k+1} - det(A) X_k + B v_{k+1} + (A - tr(A) I) B v_k.
+    """
+    n, D = u.shape
+    h = dt / tau
+    ab = alpha * beta
+    if h * alpha >= 1.0:
+        raise ValueError(
+            f"dt = {dt!r} s is too large for alpha = {alpha!r}, tau = {tau!r} s "
+            f"(semi-implicit Euler needs dt * alpha / tau < 1)")
+    A = np.array([[1.0 - h * h * ab, h * (1.0 - h * alpha)],
+                  [-h * ab, 1.0 - h * alpha]])
+    B = np.array([h * h, h])
+    tr = A[0, 0] + A[1, 1]
+    det = 1.0 - h * alpha
+    v = ab * goal[None, :] + u                                   # (n, D)
+    X = np.empty((n, 2, D))
+    X[0, 0], X[0, 1] = y0, z0
+    if n > 1:
+        X[1] = A @ X[0] + B[:, None] * v[0]
+    if n > 2:
+        AB = A @ B - tr * B
+        w = B[None, :, None] * v[2 - 1:n - 1, None, :] + AB[None, :, None] * v[:n - 2, None, :]
+        zi = np.stack([tr * X[1] - det * X[0], -det * X[1]])   # (2, 2, D)
+        X[2:], _ = lfilter([1.0, 0.0, 0.0], [1.0, -tr, det], w, axis=0, zi=zi)
+    return X[:, 0, :], X[:, 1, :]
+
+
+# --------------------------------------------------------------------------- the DMP
+class DMP:
+    """Discrete DMP in any number of dimensions (thesis eq. 4.1-4.7, §7.4 for 2-D).
+
+    Parameters
+    ----------
+    n_dims: number of dimensions D (>= 1).
+    n_bases: Gaussian kernels k per dimension.
+    alpha, beta: spring-damper constants (-); beta defaults to alpha / 4 (critical
+        damping, §4.1).
+    alpha_x: canonical decay (-); default such that x(tau) = 0.01.
+    method: "ls" (global least squares, default) or "lwr" (eq. 4.6-4.7).
+    scale_mode: "auto" (choose per dimension at fit time, see module doc), one of
+        "goal"/"amplitude"/"none" for all dimensions, or a sequence of those per dim.
+    scale_threshold: the "auto" threshold on |g - y0| / amplitude (-).
+
+    After ``fit``: ``weights`` (D, k), ``y0``, ``goal``, ``yd0`` (D,), ``tau`` (s),
+    ``dt`` (s, mean demo spacing), ``n_steps``, ``amplitude`` (D,), ``scale_mode``.
+    """
+
+    kind = "DMP"
+
+    def __init__(self, n_dims: int, n_bases: int = 50, alpha: float = 25.0,
+                 beta: float | None = None, alpha_x: float | None = None,
+                 method: str = "ls", scale_mode: str | Sequence[str] = "auto",
+                 scale_threshold: float = DEFAULT_SCALE_THRESHOLD):
+        if int(n_dims) != n_dims or n_dims < 1:
+            raise ValueError(f"n_dims must be an integer >= 1, got {n_dims!r}")
+        if not (np.isfinite(alpha) and alpha > 0):
+            raise ValueError(f"alpha must be a finite number > 0, got {alpha!r}")
+        beta = alpha / 4.0 if beta is None else beta
+        if not (np.isfinite(beta) and beta > 0):
+            raise ValueError(f"beta must be a finite number > 0, got {beta!r}")
+        if method not in ("ls", "lwr"):
+            raise ValueError(f"method must be 'lwr' or 'ls', got {method!r}")
+        if not scale_threshold >= 0:
+            raise ValueError(f"scale_threshold must be >= 0, got {scale_threshold!r}")
+        self.n_dims = int(n_dims)
+        self.n_bases = int(n_bases)
+        self.alpha = float(alpha)
+        self.beta = float(beta)
+        self.alpha_x = float(default_alpha_x() if alpha_x is None else alpha_x)
+        self.method = method
+        self.scale_threshold = float(scale_threshold)
+        self._scale_request = self._check_scale_mode(scale_mode)
+        self.basis = GaussianBasis(self.n_bases, self.alpha_x)
+        self.weights = np.zeros((self.n_dims, self.n_bases))
+        self.y0 = np.zeros(self.n_dims)
+        self.goal = np.zeros(self.n_dims)
+        self.yd0 = np.zeros(self.n_dims)
+        self.amplitude = np.zeros(self.n_dims)
+        self.scale_mode = ["none"] * self.n_dims if scale_mode == "auto" else list(self._scale_request)
+        self.tau = 1.0
+        self.dt = 1e-3
+        self.n_steps = 1000
+        self.fitted = False
+
+    # ----------------------------------------------------------------- validation
+    def _check_scale_mode(self, scale_mode):
+        if isinstance(scale_mode, str):
+            if scale_mode == "auto":
+                return "auto"
+            scale_mode = [scale_mode] * self.n_dims
+        scale_mode = list(scale_mode)
+        if len(scale_mode) != self.n_dims or any(m not in SCALE_MODES for m in scale_mode):
+            raise ValueError(
+                f"scale_mode must be 'auto', one of {SCALE_MODES} or a list of {self.n_dims} "
+                f"of them, got {scale_mode!r}")
+        return scale_mode
+
+    def _vec(self, v, name):
+        v = np.atleast_1d(np.asarray(v, dtype=float))
+        if v.shape != (self.n_dims,):
+            raise ValueError(f"{name} must have shape ({self.n_dims},), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be finite, got {v}")
+        return v
+
+    # ----------------------------------------------------------------- learning
+    def _prepare(self, t, Y, tau, Yd, Ydd, derivative_method):
+        """Validate a demo; return (T, Y, Yd, Ydd, x, tau) with T = t - t[0]."""
+        t, Y = validate_demo(t, Y)
+        if Y.shape[1] != self.n_dims:
+            raise ValueError(f"Y has {Y.shape[1]} dimensions, the DMP has {self.n_dims}")
+        T = t - t[0]
+        tau = float(T[-1] if tau is None else tau)
+        if not (np.isfinite(tau) and tau > 0):
+            raise ValueError(f"tau must be a finite number > 0 s, got {tau!r}")
+        if Yd is None or Ydd is None:
+            dYd, dYdd = derivatives(t, Y, method=derivative_method)
+            Yd = dYd if Yd is None else Yd
+            Ydd = dYdd if Ydd is None else Ydd
+        Yd = np.asarray(Yd, dtype=float).reshape(Y.shape)
+        Ydd = np.asarray(Ydd, dtype=float).reshape(Y.shape)
+        self.y0, self.goal, self.yd0 = Y[0].copy(), Y[-1].copy(), Yd[0].copy()
+        self.amplitude = np.ptp(Y, axis=0)
+        self.tau = tau
+        self.dt = float(T[-1] / (T.size - 1))
+        self.n_steps = int(T.size - 1)
+        if self._scale_request == "auto":
+            self.scale_mode = choose_scale_modes(self.y0, self.goal, self.amplitude,
+                                                 self.scale_threshold)
+        else:
+            self.scale_mode = list(self._scale_request)
+        return T, Y, Yd, Ydd, phase(T, tau, self.alpha_x), tau
+
+    def forcing_target(self, Y, Yd, Ydd, tau=None, goal=None):
+        """f_target = tau^2 ydd - alpha (beta (g - y) - tau yd)  (eq. 4.5), (N, D)."""
+        tau = self.tau if tau is None else tau
+        goal = self.goal if goal is None else goal
+        return tau**2 * Ydd - self.alpha * (self.beta * (goal - Y) - tau * Yd)
+
+    def _learn(self, x, target, s):
+        """Weights for target ~ phi(x) w x s, per dimension (s: (D,) scale)."""
+        psi = self.basis.activations(x)
+        phi = psi / np.maximum(psi.sum(axis=1, keepdims=True), 1e-300)
+        if self.method == "ls":
+            w = regress_weights(phi * x[:, None], target, "ls")
+        else:
+            w = regress_weights(np.repeat(x[:, None], self.n_bases, axis=1), target, "lwr",
+                                basis_weights=psi)
+        return w / s[:, None]
+
+    def fit(self, t: np.ndarray, Y: np.ndarray, tau: float | None = None,
+            Yd: np.ndarray | None = None, Ydd: np.ndarray | None = None,
+            derivative_method: str = "auto") -> "DMP":
+        """Learn the weights from one demonstration (eq. 4.5-4.7).
+
+        t: (N,) s, strictly increasing; Y: (N, D) or (N,); tau: temporal scale (s),
+        default t[-1] - t[0]; Yd, Ydd: optional known derivatives (else
+        ``models.derivatives.derivatives(t, Y, derivative_method)``).  The goal is Y[-1],
+        the start Y[0].  Returns self.
+        """
+        T, Y, Yd, Ydd, x, tau = self._prepare(t, Y, tau, Yd, Ydd, derivative_method)
+        target = self.forcing_target(Y, Yd, Ydd, tau)
+        s = scale_factors(self.scale_mode, self.y0, self.goal, self.amplitude)
+        self.weights = self._learn(x, target, s)
+        self.fitted = True
+        return self
+
+    # ----------------------------------------------------------------- rollout
+    def forcing(self, x, y0=None, goal=None) -> np.ndarray:
+        """f(x) of eq. 4.3 for phases x (N,) -> (N, D), with the scale for (y0, goal)."""
+        y0 = self.y0 if y0 is None else self._vec(y0, "y0")
+        goal = self.goal if goal is None else self._vec(goal, "goal")
+        x = np.asarray(x, dtype=float)
+        s = scale_factors(self.scale_mode, y0, goal, self.amplitude)
+        return (self.basis.normalized(x) @ self.weights.T) * (x[:, None] * s)
+
+    def _grid(self, tau, dt, n_steps):
+        tau = self.tau if tau is None else float(tau)
+        if not (np.isfinite(tau) and tau > 0):
+            raise ValueError(f"tau must be a finite number > 0 s, got {tau!r}")
+        dt = self.dt if dt is None else float(dt)
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
+        if n_steps is None:
+            n_steps = int(round(tau / dt))
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        return tau, dt, int(n_steps)
+
+    def rollout(self, y0=None, goal=None, tau=None, dt=None, n_steps=None, yd0=None,
+                coupling=None):
+        """Integrate the DMP from y0 to goal (eq. 4.2-4.4).
+
+        y0, goal: (D,) in u, default the demo's; tau: s (default the learned tau;
+        2 tau = same path at half speed); dt: s (default the demo's spacing); n_steps:
+        default round(tau / dt); yd0: initial velocity (u/s), default the demo's;
+        coupling: optional (n_steps + 1, D) array added to the right-hand side of
+        tau dz/dt.  Returns (t (n,), Y, Yd, Ydd (n, D)) with n = n_steps + 1, t from 0.
+        """
+        tau, dt, n_steps = self._grid(tau, dt, n_steps)
+        y0 = self.y0 if y0 is None else self._vec(y0, "y0")
+        goal = self.goal if goal is None else self._vec(goal, "goal")
+        yd0 = self.yd0 if yd0 is None else self._vec(yd0, "yd0")
+        t = np.arange(n_steps + 1) * dt
+        x = phase(t, tau, self.alpha_x)
+        u = self.forcing(x, y0, goal)
+        if coupling is not None:
+            coupling = np.asarray(coupling, dtype=float)
+            if coupling.ndim == 1 and self.n_dims == 1:
+                coupling = coupling[:, None]
+            if coupling.shape != u.shape:
+                raise ValueError(f"coupling must have shape {u.shape}, got {coupling.shape}")
+            u = u + coupling
+        Y, Z = integrate_transformation(self.alpha, self.beta, tau, dt, y0, tau * yd0, goal, u)
+        Yd = Z / tau
+        Ydd = (self.alpha * (self.beta * (goal - Y) - Z) + u) / tau**2
+        return t, Y, Yd, Ydd
+
+    # ----------------------------------------------------------------- stepping
+    def initial_state(self, y0=None, yd0=None) -> np.ndarray:
+        """State vector [x, y (D), z = tau yd (D), y_start (D)] for ``step``."""
+        y0 = self.y0 if y0 is None else self._vec(y0, "y0")
+        yd0 = self.yd0 if yd0 is None else self._vec(yd0, "yd0")
+        return np.concatenate([[1.0], y0, self.tau * yd0, y0])
+
+    def step(self, state: np.ndarray, dt: float, goal=None, coupling=None,
+             tau: float | None = None) -> np.ndarray:
+        """One semi-implicit Euler step of eq. 4.2/4.4 (see module doc); returns a new state.
+
+        state: from ``initial_state`` (length 1 + 3 D); dt: s; goal: (D,), default the
+        learned goal; coupling: (D,) added to the right-hand side of tau dz/dt.
+        """
+        D = self.n_dims
+        tau = self.tau if tau is None else tau
+        goal = self.goal if goal is None else goal
+        x = state[0]
+        y = state[1:1 + D]
+        z = state[1 + D:1 + 2 * D]
+        ys = state[1 + 2 * D:]
+        s = scale_factors(self.scale_mode, ys, goal, self.amplitude)
+        psi = np.exp(-self.basis.widths * (x - self.basis.centers) ** 2)
+        f = (self.weights @ psi) / max(psi.sum(), 1e-300) * x * s
+        if coupling is not None:
+            f = f + coupling
+        h = dt / tau
+        z_new = z + h * (self.alpha * (self.beta * (goal - y) - z) + f)
+        y_new = y + h * z_new
+        return np.concatenate([[x * phase_step_factor(dt, tau, self.alpha_x)], y_new, z_new, ys])
+
+    # ----------------------------------------------------------------- (de)serialise
+    def to_dict(self) -> dict:
+        """JSON-serialisable parameters (plain floats/lists) for a database."""
+        return {
+            "kind": self.kind, "version": 1,
+            "n_dims": self.n_dims, "n_bases": self.n_bases,
+            "alpha": self.alpha, "beta": self.beta, "alpha_x": self.alpha_x,
+            "method": self.method, "scale_threshold": self.scale_threshold,
+            "scale_mode": list(self.scale_mode),
+            "scale_request": (self._scale_request if isinstance(self._scale_request, str)
+                              else list(self._scale_request)),
+            "weights": self.weights.tolist(),
+            "y0": self.y0.tolist(), "goal": self.goal.tolist(), "yd0": self.yd0.tolist(),
+            "amplitude": self.amplitude.tolist(),
+            "tau": self.tau, "dt": self.dt, "n_steps": self.n_steps, "fitted": self.fitted,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "DMP":
+        """Inverse of ``to_dict``."""
+        if d.get("kind", cls.kind) != cls.kind:
+            raise ValueError(f"kind must be {cls.kind!r}, got {d.get('kind')!r}")
+        obj = cls(d["n_dims"], d["n_bases"], d["alpha"], d["beta"], d["alpha_x"],
+                  d["method"], scale_mode=list(d["scale_mode"]),
+                  scale_threshold=d.get("scale_threshold", DEFAULT_SCALE_THRESHOLD))
+        obj._scale_request = obj._check_scale_mode(d.get("scale_request", "auto"))
+        obj._restore(d)
+        return obj
+
+    def _restore(self, d: dict):
+        self.scale_mode = list(d["scale_mode"])
+        self.weights = np.asarray(d["weights"], dtype=float).reshape(self.n_dims, self.n_bases)
+        for k in ("y0", "goal", "yd0", "amplitude"):
+            setattr(self, k, np.asarray(d[k], dtype=float).reshape(self.n_dims))
+        self.tau, self.dt = float(d["tau"]), float(d["dt"])
+        self.n_steps, self.fitted = int(d["n_steps"]), bool(d["fitted"])
