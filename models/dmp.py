@@ -264,7 +264,7 @@ class DMP:
         return v
 
     # ----------------------------------------------------------------- learning
-    def _prepare(self, t, Y, tau, Yd, Ydd, derivative_method):
+    def _prepare(self, t, Y, tau, Yd, Ydd, derivative_method, goal=None):
         """Validate a demo; return (T, Y, Yd, Ydd, x, tau) with T = t - t[0]."""
         t, Y = validate_demo(t, Y)
         if Y.shape[1] != self.n_dims:
@@ -279,7 +279,8 @@ class DMP:
             Ydd = dYdd if Ydd is None else Ydd
         Yd = np.asarray(Yd, dtype=float).reshape(Y.shape)
         Ydd = np.asarray(Ydd, dtype=float).reshape(Y.shape)
-        self.y0, self.goal, self.yd0 = Y[0].copy(), Y[-1].copy(), Yd[0].copy()
+        self.y0, self.yd0 = Y[0].copy(), Yd[0].copy()
+        self.goal = Y[-1].copy() if goal is None else self._vec(goal, "goal")
         self.amplitude = np.ptp(Y, axis=0)
         self.tau = tau
         self.dt = float(T[-1] / (T.size - 1))
@@ -310,15 +311,16 @@ class DMP:
 
     def fit(self, t: np.ndarray, Y: np.ndarray, tau: float | None = None,
             Yd: np.ndarray | None = None, Ydd: np.ndarray | None = None,
-            derivative_method: str = "auto") -> "DMP":
+            derivative_method: str = "auto", goal=None) -> "DMP":
         """Learn the weights from one demonstration (eq. 4.5-4.7).
 
         t: (N,) s, strictly increasing; Y: (N, D) or (N,); tau: temporal scale (s),
         default t[-1] - t[0]; Yd, Ydd: optional known derivatives (else
-        ``models.derivatives.derivatives(t, Y, derivative_method)``).  The goal is Y[-1],
-        the start Y[0].  Returns self.
+        ``models.derivatives.derivatives(t, Y, derivative_method)``); goal: the attractor
+        (D,), default Y[-1] (a force DMP uses its set-point).  The start is Y[0].
+        Returns self.
         """
-        T, Y, Yd, Ydd, x, tau = self._prepare(t, Y, tau, Yd, Ydd, derivative_method)
+        T, Y, Yd, Ydd, x, tau = self._prepare(t, Y, tau, Yd, Ydd, derivative_method, goal)
         target = self.forcing_target(Y, Yd, Ydd, tau)
         s = scale_factors(self.scale_mode, self.y0, self.goal, self.amplitude)
         self.weights = self._learn(x, target, s)
