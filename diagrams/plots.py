@@ -1,0 +1,74 @@
+"""PNG plots of a run: forces with the 9.8-10.5 N band, knob and piezo, surface before/after."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from models.force_metrics import BAND_N, TARGET_N  # noqa: E402
+
+
+def plot_forces(rec: dict, path: Path, title: str = ""):
+    """Normal and tangential force over time; ``rec`` maps port name -> (t, data)."""
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.axhspan(*BAND_N, color="tab:green", alpha=0.2, label="band 9.8-10.5 N (§6.3)")
+    ax.axhline(TARGET_N, color="tab:green", lw=0.8)
+    if "display.forces" in rec:
+        t, d = rec["display.forces"]
+        ax.plot(t, d[:, 0], lw=0.8, label="Fn displayed (eq. 6.4)")
+        ax.plot(t, d[:, 1], lw=0.8, label="Ft displayed (eq. 6.2)")
+    if "truth.forces" in rec:
+        t, d = rec["truth.forces"]
+        ax.plot(t, d[:, 0], lw=0.6, ls="--", color="k", alpha=0.6, label="Fn true")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("force (N)")
+    ax.set_title(title or "cutting forces")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_knob_piezo(rec: dict, path: Path):
+    """Knob angle (deg) and piezo position (µm) over time."""
+    fig, ax = plt.subplots(figsize=(9, 4))
+    if "knob.angle_measured" in rec:
+        t, d = rec["knob.angle_measured"]
+        ax.plot(t, np.degrees(d[:, 0]), color="tab:blue", lw=0.8, label="knob angle (deg)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("knob angle (deg)", color="tab:blue")
+    ax2 = ax.twinx()
+    if "piezo.position_measured" in rec:
+        t, d = rec["piezo.position_measured"]
+        ax2.plot(t, d[:, 0] * 1e6, color="tab:orange", lw=0.8, label="piezo position (µm)")
+    ax2.set_ylabel("piezo position (µm)", color="tab:orange")
+    ax.set_title("knob (60° = 1 mm) and piezo")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_surface(y, before, after, path: Path):
+    """Both scan lines before and after, and the form error h_btm - h_up after (µm)."""
+    y_mm = np.asarray(y) * 1e3
+    fig, (ax, axe) = plt.subplots(2, 1, figsize=(9, 6), sharex=True,
+                                  gridspec_kw={"height_ratios": [2, 1]})
+    ax.plot(y_mm, before[0] * 1e3, color="tab:blue", lw=0.8, ls="--", label="up, before")
+    ax.plot(y_mm, before[1] * 1e3, color="tab:red", lw=0.8, ls="--", label="btm, before")
+    ax.plot(y_mm, after[0] * 1e3, color="tab:blue", lw=1.0, label="up, after")
+    ax.plot(y_mm, after[1] * 1e3, color="tab:red", lw=1.0, label="btm, after")
+    ax.set_ylabel("height (mm)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    axe.plot(y_mm, (after[1] - after[0]) * 1e6, color="k", lw=0.8)
+    axe.set_ylabel("form error (µm)")
+    axe.set_xlabel("y (mm)")
+    axe.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
