@@ -1,0 +1,30 @@
+"""The HDF5 recording keeps every appended sample, flushed as it goes."""
+
+import numpy as np
+import pytest
+
+from diagrams.recording import Recording, read_recording
+
+
+def test_append_and_read_back(tmp_path):
+    path = tmp_path / "r.h5"
+    rec = Recording(path, attrs={"scenario": "x"})
+    rec.create("truth.forces", 2, "N")
+    for k in range(3):
+        t = np.arange(k * 10, (k + 1) * 10) * 1e-3
+        rec.append("truth.forces", t, np.vstack([t, -t]))
+        rec.flush()
+        # readable while still open for writing? h5py allows a second reader after flush
+    rec.close()
+    got = read_recording(path)
+    t, d = got["truth.forces"]
+    assert t.shape == (30,) and d.shape == (30, 2)
+    np.testing.assert_array_equal(d[:, 0], t)
+    np.testing.assert_array_equal(d[:, 1], -t)
+
+
+def test_unreadable_file_is_named(tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not hdf5")
+    with pytest.raises(ValueError, match="bad.h5"):
+        read_recording(bad)
