@@ -28,15 +28,19 @@ Weights are learned from f_target (eq. 4.5), by locally weighted regression
 kernel) or by global ridge-regularised least squares on the normalised bases
 (``method="ls"``, the better approximator on the same bases, field notes §6).
 
-Integration is semi-implicit (symplectic) Euler at a fixed step dt:
+Integration uses a fixed step dt, classical RK4 by default (``integrator="rk4"``; the
+forcing is evaluated at the exact phase of the half steps) or semi-implicit Euler
+(``integrator="euler"``):
 
     z_{k+1} = z_k + dt/tau * (alpha (beta (g - y_k) - z_k) + f(x_k) + c_k)
     y_{k+1} = y_k + dt/tau * z_{k+1},        x_{k+1} = x_k exp(-alpha_x dt / tau)
 
-(c_k: an optional additive coupling term, used by the force-coupled DMP).  Because the
-system is linear in (y, z) with a precomputable input, ``rollout`` evaluates exactly this
-recursion with a second-order IIR filter (scipy.signal.lfilter, in C) instead of a Python
-loop; ``step`` performs one step of the same recursion for a 1 kHz LeafSystem.
+(c_k: an optional additive coupling term, used by the force-coupled DMP).  The Euler
+error is first order: on a 0.3-amplitude loop sampled at 600 Hz it alone gave 1e-3
+RMSE (halving with dt), larger than the function approximation, hence RK4.  Because the
+system is linear in (y, z) with a precomputable input, ``rollout`` evaluates exactly the
+stepping recursion as a second-order IIR filter (scipy.signal.lfilter, in C) instead of
+a Python loop; ``step`` performs one step of the same recursion for a 1 kHz LeafSystem.
 
 Units: t, tau, dt in s; y, g in the demonstration's units u; dy/dt in u/s; alpha,
 beta, alpha_x dimensionless.  Shapes: arrays of samples are (N, n_dims).
@@ -149,39 +153,79 @@ def regress_weights(design: np.ndarray, target: np.ndarray, method: str = "ls",
     raise ValueError(f"method must be 'lwr' or 'ls', got {method!r}")
 
 
+def _rk4_linear(y, z, v0, vm, v1, h, alpha, beta):
+    """One classical RK4 step of tau dz/dt = alpha(beta(-y) - z) + v, tau dy/dt = z
+    (goal folded into v = alpha beta g + u), with v at the start, middle and end."""
+    ab = alpha * beta
+
+    def rhs(yy, zz, vv):
+        return zz, -ab * yy - alpha * zz + vv
+
+    k1y, k1z = rhs(y, z, v0)
+    k2y, k2z = rhs(y + 0.5 * h * k1y, z + 0.5 * h * k1z, vm)
+    k3y, k3z = rhs(y + 0.5 * h * k2y, z + 0.5 * h * k2z, vm)
+    k4y, k4z = rhs(y + h * k3y, z + h * k3z, v1)
+    return (y + h / 6.0 * (k1y + 2 * k2y + 2 * k3y + k4y),
+            z + h / 6.0 * (k1z + 2 * k2z + 2 * k3z + k4z))
+
+
+def step_matrices(alpha: float, beta: float, h: float, integrator: str = "rk4"):
+    """(A, B0, Bm, B1) of one step X' = A X + B0 v_k + Bm v_{k+1/2} + B1 v_{k+1}.
+
+    X = (y, z), h = dt / tau, v = alpha beta g + u.  "euler" is semi-implicit Euler
+    (z first, then y with the new z); "rk4" the classical Runge-Kutta method.
+    """
+    if integrator == "euler":
+        A = np.array([[1.0 - h * h * alpha * beta, h * (1.0 - h * alpha)],
+                      [-h * alpha * beta, 1.0 - h * alpha]])
+        return A, np.array([h * h, h]), np.zeros(2), np.zeros(2)
+    if integrator == "rk4":
+        cols = [_rk4_linear(1.0, 0.0, 0.0, 0.0, 0.0, h, alpha, beta),
+                _rk4_linear(0.0, 1.0, 0.0, 0.0, 0.0, h, alpha, beta)]
+        A = np.array(cols).T
+        B = [np.array(_rk4_linear(0.0, 0.0, *e, h, alpha, beta))
+             for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
+        return (A, *B)
+    raise ValueError(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
+
+
 def integrate_transformation(alpha: float, beta: float, tau: float, dt: float,
                              y0: np.ndarray, z0: np.ndarray, goal: np.ndarray,
-                             u: np.ndarray):
-    """Semi-implicit Euler solution of eq. 4.2 driven by an additive input u.
+                             u: np.ndarray, u_mid: np.ndarray | None = None,
+                             integrator: str = "rk4"):
+    """Fixed-step solution of eq. 4.2 driven by an additive input u.
 
-    u: (n, D), the sum of forcing and coupling terms at each sample (in u, like the
-    right-hand side of tau dz/dt); y0, z0, goal: (D,).  Returns Y, Z (n, D), sample k at
-    t = k dt.  Evaluates the recursion (module doc) in closed form through lfilter: with
-    A the 2x2 step matrix, Cayley-Hamilton gives
-    X_{k+2} = tr(A) X_{k+1} - det(A) X_k + B v_{k+1} + (A - tr(A) I) B v_k.
+    u: (n, D), the sum of forcing and coupling terms at the samples t_k = k dt (in the
+    units of the right-hand side of tau dz/dt); u_mid: (n - 1, D) at t_k + dt/2 (RK4
+    only; default the mean of neighbouring samples); y0, z0 = tau yd0, goal: (D,).
+    Returns Y, Z (n, D).  The step is linear, X_{k+1} = A X_k + w_k, so by
+    Cayley-Hamilton X_{k+2} = tr(A) X_{k+1} - det(A) X_k + w_{k+1} + (A - tr(A) I) w_k,
+    a second-order IIR filter evaluated by scipy.signal.lfilter (no Python loop).
+    Raises ValueError if the step is unstable (spectral radius of A >= 1).
     """
     n, D = u.shape
-    h = dt / tau
-    ab = alpha * beta
-    if h * alpha >= 1.0:
+    A, B0, Bm, B1 = step_matrices(alpha, beta, dt / tau, integrator)
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
         raise ValueError(
-            f"dt = {dt!r} s is too large for alpha = {alpha!r}, tau = {tau!r} s "
-            f"(semi-implicit Euler needs dt * alpha / tau < 1)")
-    A = np.array([[1.0 - h * h * ab, h * (1.0 - h * alpha)],
-                  [-h * ab, 1.0 - h * alpha]])
-    B = np.array([h * h, h])
+            f"dt = {dt!r} s is too large for alpha = {alpha!r}, beta = {beta!r}, "
+            f"tau = {tau!r} s: the {integrator} step is unstable; reduce dt")
     tr = A[0, 0] + A[1, 1]
-    det = 1.0 - h * alpha
-    v = ab * goal[None, :] + u                                   # (n, D)
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    ab = alpha * beta
+    v = ab * goal[None, :] + u                                    # (n, D)
     X = np.empty((n, 2, D))
     X[0, 0], X[0, 1] = y0, z0
-    if n > 1:
-        X[1] = A @ X[0] + B[:, None] * v[0]
+    if n == 1:
+        return X[:, 0, :], X[:, 1, :]
+    w = B0[None, :, None] * v[:-1, None, :] + B1[None, :, None] * v[1:, None, :]
+    if integrator == "rk4":
+        vm = 0.5 * (v[:-1] + v[1:]) if u_mid is None else ab * goal[None, :] + u_mid
+        w += Bm[None, :, None] * vm[:, None, :]
+    X[1] = A @ X[0] + w[0]
     if n > 2:
-        AB = A @ B - tr * B
-        w = B[None, :, None] * v[2 - 1:n - 1, None, :] + AB[None, :, None] * v[:n - 2, None, :]
-        zi = np.stack([tr * X[1] - det * X[0], -det * X[1]])   # (2, 2, D)
-        X[2:], _ = lfilter([1.0, 0.0, 0.0], [1.0, -tr, det], w, axis=0, zi=zi)
+        q = w[1:] + np.einsum("ij,kjd->kid", A - tr * np.eye(2), w[:-1])
+        zi = np.stack([tr * X[1] - det * X[0], -det * X[1]])    # (2, 2, D)
+        X[2:], _ = lfilter([1.0, 0.0, 0.0], [1.0, -tr, det], q, axis=0, zi=zi)
     return X[:, 0, :], X[:, 1, :]
 
 
@@ -200,6 +244,7 @@ class DMP:
     scale_mode: "auto" (choose per dimension at fit time, see module doc), one of
         "goal"/"amplitude"/"none" for all dimensions, or a sequence of those per dim.
     scale_threshold: the "auto" threshold on |g - y0| / amplitude (-).
+    integrator: "rk4" (default) or "euler" (semi-implicit), see module doc.
 
     After ``fit``: ``weights`` (D, k), ``y0``, ``goal``, ``yd0`` (D,), ``tau`` (s),
     ``dt`` (s, mean demo spacing), ``n_steps``, ``amplitude`` (D,), ``scale_mode``.
@@ -210,7 +255,7 @@ class DMP:
     def __init__(self, n_dims: int, n_bases: int = 50, alpha: float = 25.0,
                  beta: float | None = None, alpha_x: float | None = None,
                  method: str = "ls", scale_mode: str | Sequence[str] = "auto",
-                 scale_threshold: float = DEFAULT_SCALE_THRESHOLD):
+                 scale_threshold: float = DEFAULT_SCALE_THRESHOLD, integrator: str = "rk4"):
         if int(n_dims) != n_dims or n_dims < 1:
             raise ValueError(f"n_dims must be an integer >= 1, got {n_dims!r}")
         if not (np.isfinite(alpha) and alpha > 0):
@@ -220,6 +265,8 @@ class DMP:
             raise ValueError(f"beta must be a finite number > 0, got {beta!r}")
         if method not in ("ls", "lwr"):
             raise ValueError(f"method must be 'lwr' or 'ls', got {method!r}")
+        if integrator not in ("rk4", "euler"):
+            raise ValueError(f"integrator must be 'rk4' or 'euler', got {integrator!r}")
         if not scale_threshold >= 0:
             raise ValueError(f"scale_threshold must be >= 0, got {scale_threshold!r}")
         self.n_dims = int(n_dims)
@@ -228,6 +275,7 @@ class DMP:
         self.beta = float(beta)
         self.alpha_x = float(default_alpha_x() if alpha_x is None else alpha_x)
         self.method = method
+        self.integrator = integrator
         self.scale_threshold = float(scale_threshold)
         self._scale_request = self._check_scale_mode(scale_mode)
         self.basis = GaussianBasis(self.n_bases, self.alpha_x)
@@ -349,23 +397,40 @@ class DMP:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
         return tau, dt, int(n_steps)
 
+    def _z0(self, y0, goal, yd0, tau):
+        """Initial z = tau yd.  Default: the demo's z0, scaled like the forcing term
+        (by s_new / s_demo in "goal" dimensions) so that a rollout to a scaled goal is
+        the scaled demo and a rollout with 2 tau starts at half the speed."""
+        if yd0 is not None:
+            return tau * self._vec(yd0, "yd0")
+        s_demo = scale_factors(self.scale_mode, self.y0, self.goal, self.amplitude)
+        s_new = scale_factors(self.scale_mode, y0, goal, self.amplitude)
+        k = np.divide(s_new, s_demo, out=np.ones_like(s_new), where=s_demo != 0)
+        return self.tau * self.yd0 * k
+
     def rollout(self, y0=None, goal=None, tau=None, dt=None, n_steps=None, yd0=None,
                 coupling=None):
         """Integrate the DMP from y0 to goal (eq. 4.2-4.4).
 
         y0, goal: (D,) in u, default the demo's; tau: s (default the learned tau;
         2 tau = same path at half speed); dt: s (default the demo's spacing); n_steps:
-        default round(tau / dt); yd0: initial velocity (u/s), default the demo's;
-        coupling: optional (n_steps + 1, D) array added to the right-hand side of
-        tau dz/dt.  Returns (t (n,), Y, Yd, Ydd (n, D)) with n = n_steps + 1, t from 0.
+        default round(tau / dt); yd0: initial velocity (u/s), default the demo's, scaled
+        (see ``_z0``); coupling: optional (n_steps + 1, D) array added to the right-hand
+        side of tau dz/dt (linearly interpolated between samples by RK4).
+        Returns (t (n,), Y, Yd, Ydd (n, D)) with n = n_steps + 1, t from 0.
         """
         tau, dt, n_steps = self._grid(tau, dt, n_steps)
         y0 = self.y0 if y0 is None else self._vec(y0, "y0")
         goal = self.goal if goal is None else self._vec(goal, "goal")
-        yd0 = self.yd0 if yd0 is None else self._vec(yd0, "yd0")
-        t = np.arange(n_steps + 1) * dt
-        x = phase(t, tau, self.alpha_x)
-        u = self.forcing(x, y0, goal)
+        z0 = self._z0(y0, goal, yd0, tau)
+        n = n_steps + 1
+        t = np.arange(n) * dt
+        if self.integrator == "rk4":  # forcing also at the half steps (exact phase)
+            u_all = self.forcing(phase(np.arange(2 * n - 1) * (0.5 * dt), tau, self.alpha_x),
+                                 y0, goal)
+            u, u_mid = u_all[::2], u_all[1::2]
+        else:
+            u, u_mid = self.forcing(phase(t, tau, self.alpha_x), y0, goal), None
         if coupling is not None:
             coupling = np.asarray(coupling, dtype=float)
             if coupling.ndim == 1 and self.n_dims == 1:
@@ -373,41 +438,64 @@ class DMP:
             if coupling.shape != u.shape:
                 raise ValueError(f"coupling must have shape {u.shape}, got {coupling.shape}")
             u = u + coupling
-        Y, Z = integrate_transformation(self.alpha, self.beta, tau, dt, y0, tau * yd0, goal, u)
+            if u_mid is not None:
+                u_mid = u_mid + 0.5 * (coupling[:-1] + coupling[1:])
+        Y, Z = integrate_transformation(self.alpha, self.beta, tau, dt, y0, z0, goal, u,
+                                        u_mid, self.integrator)
         Yd = Z / tau
         Ydd = (self.alpha * (self.beta * (goal - Y) - Z) + u) / tau**2
         return t, Y, Yd, Ydd
 
     # ----------------------------------------------------------------- stepping
-    def initial_state(self, y0=None, yd0=None) -> np.ndarray:
-        """State vector [x, y (D), z = tau yd (D), y_start (D)] for ``step``."""
+    def initial_state(self, y0=None, yd0=None, goal=None, tau=None) -> np.ndarray:
+        """State vector [x, y (D), z = tau yd (D), y_start (D)] for ``step``
+        (yd0 default: as in ``rollout``)."""
         y0 = self.y0 if y0 is None else self._vec(y0, "y0")
-        yd0 = self.yd0 if yd0 is None else self._vec(yd0, "yd0")
-        return np.concatenate([[1.0], y0, self.tau * yd0, y0])
+        goal = self.goal if goal is None else self._vec(goal, "goal")
+        tau = self.tau if tau is None else tau
+        return np.concatenate([[1.0], y0, self._z0(y0, goal, yd0, tau), y0])
+
+    def _forcing_at(self, x: float, s: np.ndarray) -> np.ndarray:
+        """f(x) of eq. 4.3 at one phase value, (D,)."""
+        psi = np.exp(-self.basis.widths * (x - self.basis.centers) ** 2)
+        return (self.weights @ psi) / max(psi.sum(), 1e-300) * x * s
 
     def step(self, state: np.ndarray, dt: float, goal=None, coupling=None,
              tau: float | None = None) -> np.ndarray:
-        """One semi-implicit Euler step of eq. 4.2/4.4 (see module doc); returns a new state.
+        """One integration step of eq. 4.2/4.4 (the rollout's integrator); a new state.
 
         state: from ``initial_state`` (length 1 + 3 D); dt: s; goal: (D,), default the
-        learned goal; coupling: (D,) added to the right-hand side of tau dz/dt.
+        learned goal; coupling: (D,) added to the right-hand side of tau dz/dt, held
+        constant over the step.  Equal to ``rollout`` (to rounding) without coupling.
         """
         D = self.n_dims
         tau = self.tau if tau is None else tau
-        goal = self.goal if goal is None else goal
-        x = state[0]
-        y = state[1:1 + D]
-        z = state[1 + D:1 + 2 * D]
-        ys = state[1 + 2 * D:]
-        s = scale_factors(self.scale_mode, ys, goal, self.amplitude)
-        psi = np.exp(-self.basis.widths * (x - self.basis.centers) ** 2)
-        f = (self.weights @ psi) / max(psi.sum(), 1e-300) * x * s
-        if coupling is not None:
-            f = f + coupling
+        goal = self.goal if goal is None else np.asarray(goal, dtype=float)
+        s = scale_factors(self.scale_mode, state[1 + 2 * D:], goal, self.amplitude)
+        c = 0.0 if coupling is None else np.asarray(coupling, dtype=float)
+        return self._advance(state, dt, goal, tau, lambda x: self._forcing_at(x, s) + c)
+
+    def _advance(self, state, dt, goal, tau, u_of_x):
+        """Advance the state by dt with total additive input u_of_x(x) (D,)."""
+        D = self.n_dims
+        x, y, z = state[0], state[1:1 + D], state[1 + D:1 + 2 * D]
+        r = phase_step_factor(dt, tau, self.alpha_x)
+        if self.integrator == "rk4":
+            ab = self.alpha * self.beta * goal
+            y_new, z_new = _rk4_linear(y, z, ab + u_of_x(x), ab + u_of_x(x * math.sqrt(r)),
+                                       ab + u_of_x(x * r), dt / tau, self.alpha, self.beta)
+            return np.concatenate([[x * r], y_new, z_new, state[1 + 2 * D:]])
+        return self._euler_step(state, dt, goal, u_of_x(x), tau)
+
+    def _euler_step(self, state, dt, goal, u, tau):
+        """Semi-implicit Euler step of eq. 4.2/4.4 with total additive input u (D,)."""
+        D = self.n_dims
+        x, y, z = state[0], state[1:1 + D], state[1 + D:1 + 2 * D]
         h = dt / tau
-        z_new = z + h * (self.alpha * (self.beta * (goal - y) - z) + f)
+        z_new = z + h * (self.alpha * (self.beta * (goal - y) - z) + u)
         y_new = y + h * z_new
-        return np.concatenate([[x * phase_step_factor(dt, tau, self.alpha_x)], y_new, z_new, ys])
+        return np.concatenate([[x * phase_step_factor(dt, tau, self.alpha_x)], y_new, z_new,
+                               state[1 + 2 * D:]])
 
     # ----------------------------------------------------------------- (de)serialise
     def to_dict(self) -> dict:
@@ -416,7 +504,8 @@ class DMP:
             "kind": self.kind, "version": 1,
             "n_dims": self.n_dims, "n_bases": self.n_bases,
             "alpha": self.alpha, "beta": self.beta, "alpha_x": self.alpha_x,
-            "method": self.method, "scale_threshold": self.scale_threshold,
+            "method": self.method, "integrator": self.integrator,
+            "scale_threshold": self.scale_threshold,
             "scale_mode": list(self.scale_mode),
             "scale_request": (self._scale_request if isinstance(self._scale_request, str)
                               else list(self._scale_request)),
@@ -433,7 +522,8 @@ class DMP:
             raise ValueError(f"kind must be {cls.kind!r}, got {d.get('kind')!r}")
         obj = cls(d["n_dims"], d["n_bases"], d["alpha"], d["beta"], d["alpha_x"],
                   d["method"], scale_mode=list(d["scale_mode"]),
-                  scale_threshold=d.get("scale_threshold", DEFAULT_SCALE_THRESHOLD))
+                  scale_threshold=d.get("scale_threshold", DEFAULT_SCALE_THRESHOLD),
+                  integrator=d.get("integrator", "rk4"))
         obj._scale_request = obj._check_scale_mode(d.get("scale_request", "auto"))
         obj._restore(d)
         return obj
