@@ -1,0 +1,92 @@
+"""Drake systems of the 1-DOF haptic knob (thesis §3.3, §6.2).
+
+``Knob(model, time_step=1e-3)``: Python LeafSystem, eq. (1) of models/knob.py.
+    inputs  ``hand_torque`` (1, N·m; operator, positive clockwise),
+            ``motor_torque_command`` (1, N·m; positive resists clockwise)
+    outputs (all state outputs)
+            ``angle_measured`` (1, rad, encoder-quantized; positive clockwise)
+            ``torque_measured`` (1, N·m, torque sensor: the hand torque of the last tick)
+            ``motor_torque`` (1, N·m, applied over the last tick, after the limit)
+            ``state`` (2: true angle (rad), rate (rad/s); extra, for ``truth.*`` exports)
+
+``make_force_feedback(model)``: Gain(G·r_knob) -> Saturation(0, τ_max).
+    input ``normal_force`` (1, N) -> output ``motor_torque_command`` (1, N·m)
+
+``make_knob_to_piezo(model)``: Saturation(0, 60°) -> Gain(10 V / 60°).
+    input ``knob_angle`` (1, rad) -> output ``command_voltage`` (1, V; 0..10 V = 0..1 mm)
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Gain, Saturation
+
+from models import knob as kn
+
+
+def _check(model):
+    if not isinstance(model, kn.KnobModel):
+        raise ValueError(f"model must be a KnobModel, got {type(model).__name__}")
+
+
+class Knob(LeafSystem):
+    """Knob inertia with damping, encoder quantization and motor torque limit."""
+
+    def __init__(self, model: kn.KnobModel, time_step: float = 1e-3):
+        super().__init__()
+        _check(model)
+        Ad, Bd = kn.discrete_dynamics(model, time_step)
+        self._Ad = Ad
+        self._Bd = Bd[:, 0]
+        self._q = model.angle_resolution
+        self._lim = model.motor_torque_limit
+        self._hand = self.DeclareVectorInputPort("hand_torque", 1)
+        self._cmd = self.DeclareVectorInputPort("motor_torque_command", 1)
+        self._x = self.DeclareDiscreteState(2)
+        self._angle = self.DeclareDiscreteState(1)
+        self._torque = self.DeclareDiscreteState(1)
+        self._motor = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(float(time_step), 0.0, self._update)
+        self.DeclareStateOutputPort("angle_measured", self._angle)
+        self.DeclareStateOutputPort("torque_measured", self._torque)
+        self.DeclareStateOutputPort("motor_torque", self._motor)
+        self.DeclareStateOutputPort("state", self._x)
+
+    def _update(self, context, discrete_state):
+        tau_h = self._hand.Eval(context)[0]
+        tau_m = self._cmd.Eval(context)[0]
+        tau_m = min(max(tau_m, -self._lim), self._lim)  # motor torque limit
+        x = context.get_discrete_state(self._x).get_value()
+        x_new = self._Ad @ x + self._Bd * (tau_h - tau_m)
+        discrete_state.get_mutable_vector(self._x).SetFromVector(x_new)
+        discrete_state.get_mutable_vector(self._angle).SetAtIndex(0, round(x_new[0] / self._q) * self._q)
+        discrete_state.get_mutable_vector(self._torque).SetAtIndex(0, tau_h)
+        discrete_state.get_mutable_vector(self._motor).SetAtIndex(0, tau_m)
+
+
+def make_force_feedback(model: kn.KnobModel):
+    """Normal force (N) -> motor torque command (N·m), clip(G·r_knob·Fn, 0, τ_max)."""
+    _check(model)
+    b = DiagramBuilder()
+    gain = b.AddNamedSystem("feedback_gain", Gain(model.torque_per_newton, 1))
+    sat = b.AddNamedSystem("feedback_limit", Saturation([0.0], [model.motor_torque_limit]))
+    b.Connect(gain.get_output_port(), sat.get_input_port())
+    b.ExportInput(gain.get_input_port(), "normal_force")
+    b.ExportOutput(sat.get_output_port(), "motor_torque_command")
+    d = b.Build()
+    d.set_name("force_feedback")
+    return d
+
+
+def make_knob_to_piezo(model: kn.KnobModel):
+    """Knob angle (rad) -> piezo command voltage (V): clamp to [0, 60°], then 10 V/60°."""
+    _check(model)
+    b = DiagramBuilder()
+    sat = b.AddNamedSystem("angle_clamp", Saturation([0.0], [model.full_scale_angle]))
+    gain = b.AddNamedSystem("volts_per_radian", Gain(model.volts_per_radian, 1))
+    b.Connect(sat.get_output_port(), gain.get_input_port())
+    b.ExportInput(sat.get_input_port(), "knob_angle")
+    b.ExportOutput(gain.get_output_port(), "command_voltage")
+    d = b.Build()
+    d.set_name("knob_to_piezo")
+    return d
