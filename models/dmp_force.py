@@ -20,13 +20,14 @@ segment (a human's knob/piezo reaction that brings Fn back to F_set):
 2. **The piezo set-point motion**: the piezo displacement relative to the start of the
    reaction, dp(t) = p(t) - p(0) (m), as a map from the force DMP's state:
 
-       P(t) = c_F (Fn(t) - Fn(0)) + c_z z_F(t) + r(x(t)) * s_F
+       P(t) = c_F (Fn(t) - Fn(0)) + c_z (z_F(t) - z_F(0)) + (r(x(t)) - r(1)) * s_F
 
    c_F (m/N, ~ the inverse contact stiffness) and c_z (m/N; z_F = tau_F dFn/dt is the
    lead of the piezo over the force) by least squares on the demo; r(x) = sum v psi /
    sum psi * x (same bases) by least squares on what the linear part leaves (for
    instance the surface the hand compensated), scaled by the same s_F as f_F (so it
-   vanishes with the force correction in "goal" mode).
+   vanishes with the force correction in "goal" mode).  Every term is zero at the
+   start, so P(0) = 0 exactly.
 
 ``rollout(Fn0, ...)`` integrates eq. 6.6-6.7 from Fn0 and returns (t, Fn, P): P (m) is
 the piezo set-point motion *relative to the piezo position at the start of the
@@ -110,23 +111,30 @@ class LocalForceDMP:
         dp = p[:, 0] - p[0, 0]
         z = self.tau * Fd[:, 0]
         X = np.column_stack([F[:, 0] - F[0, 0], z])
+        X[:, 1] -= z[0]
         coef, *_ = np.linalg.lstsq(X, dp, rcond=None)
         self.piezo_gain, self.piezo_lead = float(coef[0]), float(coef[1])
         resid = dp - X @ coef
         x = phase(t - t[0], self.tau, self.dmp.alpha_x)
         s = self._scale(self.Fn0, self.F_set)
         design = self.dmp.basis.normalized(x) * x[:, None]
+        design = design - design[:1]          # r(x) - r(1): zero at the start
         self.piezo_weights = regress_weights(design, resid[:, None], "ls")[0] / s
         fitted = X @ coef + (design @ self.piezo_weights) * s
         self.piezo_rmse = float(np.sqrt(np.mean((fitted - dp) ** 2)))
         return self
 
-    def piezo_map(self, x, Fn, z, Fn0: float, F_set: float) -> np.ndarray:
-        """P (m) relative to the reaction start from phase x, force Fn (N), z_F (N)."""
-        x = np.asarray(x, dtype=float)
+    def _r(self, x):
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        return (self.dmp.basis.normalized(x) @ self.piezo_weights) * x
+
+    def piezo_map(self, x, Fn, z, Fn0: float, z0: float, F_set: float) -> np.ndarray:
+        """P (m) relative to the reaction start from phase x (-), force Fn (N) and
+        z_F = tau dFn/dt (N); Fn0, z0: their values at the start."""
         s = self._scale(Fn0, F_set)
-        r = (self.dmp.basis.normalized(np.atleast_1d(x)) @ self.piezo_weights) * np.atleast_1d(x) * s
-        out = self.piezo_gain * (np.asarray(Fn) - Fn0) + self.piezo_lead * np.asarray(z) + r
+        r = (self._r(x) - self._r(1.0)[0]) * s
+        out = (self.piezo_gain * (np.asarray(Fn) - Fn0)
+               + self.piezo_lead * (np.asarray(z) - z0) + r)
         return out.reshape(np.shape(Fn))
 
     def rollout(self, Fn0: float | None = None, F_set: float | None = None,
@@ -150,26 +158,33 @@ class LocalForceDMP:
         yd0 = None if Fnd0 is None else [Fnd0]
         t, Y, Yd, _ = self.dmp.rollout([Fn0], [F_set], tau_, dt_, n_, yd0=yd0, coupling=coupling)
         x = phase(t, tau_, self.dmp.alpha_x)
-        P = self.piezo_map(x, Y[:, 0], tau_ * Yd[:, 0], Fn0, F_set)
+        z = tau_ * Yd[:, 0]
+        P = self.piezo_map(x, Y[:, 0], z, Fn0, z[0], F_set)
         return t, Y[:, 0], P
 
     # --------------------------------------------------------------- stepping
-    def initial_state(self, Fn0: float | None = None, Fnd0: float | None = None) -> np.ndarray:
-        """[x, Fn, z_F, Fn(0)] for ``step``."""
-        return self.dmp.initial_state(None if Fn0 is None else [Fn0],
-                                      None if Fnd0 is None else [Fnd0])
+    def initial_state(self, Fn0: float | None = None, Fnd0: float | None = None,
+                      F_set: float | None = None) -> np.ndarray:
+        """[x, Fn, z_F, Fn(0), z_F(0)] for ``step`` (defaults as in ``rollout``)."""
+        F_set = self.F_set if F_set is None else F_set
+        s = self.dmp.initial_state(None if Fn0 is None else [Fn0],
+                                   None if Fnd0 is None else [Fnd0], goal=[F_set])
+        return np.append(s, s[2])
 
     def step(self, state, dt: float, F_set: float | None = None, p_input: float = 0.0):
-        """One semi-implicit Euler step of eq. 6.6-6.7 (p_input: P in N)."""
+        """One step of eq. 6.6-6.7 with the rollout's integrator (p_input: P in N,
+        held over the step); returns the new state."""
         F_set = self.F_set if F_set is None else F_set
-        return self.dmp.step(state, dt, goal=np.array([F_set]),
-                             coupling=np.array([p_input]) if p_input else None)
+        new = self.dmp.step(state[:4], dt, goal=np.array([F_set]),
+                            coupling=np.array([p_input]) if p_input else None)
+        return np.append(new, state[4])
 
     def piezo_setpoint(self, state, F_set: float | None = None) -> float:
-        """P (m, relative to the reaction start) for a ``step`` state."""
+        """P (m, relative to the piezo position at the reaction start) for a state."""
         F_set = self.F_set if F_set is None else F_set
-        x, Fn, z, Fn0 = state[0], state[1], state[2], state[3]
-        return float(self.piezo_map(np.array([x]), np.array([Fn]), np.array([z]), Fn0, F_set)[0])
+        x, Fn, z, Fn0, z0 = state[:5]
+        return float(self.piezo_map(np.array([x]), np.array([Fn]), np.array([z]), Fn0, z0,
+                                    F_set)[0])
 
     # --------------------------------------------------------------- (de)serialise
     def to_dict(self) -> dict:
