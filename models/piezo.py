@@ -24,7 +24,14 @@ forward-Euler integral). assumption: the sampling lag (0.5 ms) is small at the
 ~20 Hz crossover; the 300 Hz resonance is represented exactly by the ZOH.
 
 Measured with the defaults (time_step 1 ms, unsaturated, see ``bandwidth_hz`` and
-``rise_time``): -3 dB bandwidth ≈ 21 Hz, 10-90 % rise time ≈ 16 ms.
+``rise_time``): -3 dB bandwidth ≈ 21.6 Hz, 10-90 % rise time ≈ 16.1 ms, no overshoot.
+
+Coupling to the grinding force: in the cell the force is computed from the position of
+an earlier tick, so the contact acts as a *delayed* spring on the 300 Hz mode, which
+injects negative damping ``k_c·sin(ωT)/ω``. ``contact_spectral_radius`` checks a
+contact stiffness and delay; with the default damping (ζ = 0.3) one or two ticks of
+delay are stable up to k_c ≈ 55 N/mm (Table 8.3's steepest slope), ζ = 0.1 is not
+even at 27 N/mm.
 """
 from __future__ import annotations
 
@@ -54,7 +61,9 @@ class PiezoModel:
         resonance_hz: Hz, loaded resonance with the workpiece and fixture.
             assumption: 300 Hz (the brief's 300-500 Hz range, low end because of the
             fixture's mass). With the stiffness it fixes the effective mass (28 g).
-        damping_ratio: -, modal damping. assumption: 0.1 (lightly damped flexure).
+        damping_ratio: -, modal damping. assumption: 0.3, a flexure loaded with the
+            workpiece on its linear guide (thesis §3.2); lighter damping (0.1) makes the
+            1 kHz coupling with the contact stiffness unstable (module docstring).
         kp: V/m, proportional gain on the strain-gauge position. Tuned here (not PI's
             value): kp·g = 0.1, small so that the loop gain at the resonance stays low.
         ki: V/(m·s), integral gain. Tuned here: ki·g = 2π·20 rad/s, which with the
@@ -73,7 +82,7 @@ class PiezoModel:
     open_loop_travel: float = 1.1e-3
     stiffness: float = 1e5
     resonance_hz: float = 300.0
-    damping_ratio: float = 0.1
+    damping_ratio: float = 0.3
     kp: float = 0.1 / (1.1e-3 / 120.0)
     ki: float = 2 * np.pi * 20.0 / (1.1e-3 / 120.0)
     anti_windup: float = 200.0
@@ -197,6 +206,23 @@ def closed_loop_discrete(model: PiezoModel, time_step: float = 1e-3):
     Bcl = B[:, [0, 3]]
     Ccl = C[[0, 2]]
     return Acl, Bcl, Ccl, np.zeros((2, 2))
+
+
+def contact_spectral_radius(model: PiezoModel, contact_stiffness: float, delay_steps: int = 1,
+                            time_step: float = 1e-3) -> float:
+    """Spectral radius of the unsaturated loop closed by a contact spring
+    ``F_ext[n] = -k_c·x[n - delay_steps]`` (N/m, >= 1 tick); < 1 means stable."""
+    if int(delay_steps) != delay_steps or delay_steps < 1:
+        raise ValueError(f"delay_steps must be an integer >= 1, got {delay_steps!r}")
+    A, B, C, _ = closed_loop_discrete(model, time_step)
+    n, d = A.shape[0], int(delay_steps)
+    Aa = np.zeros((n + d, n + d))
+    Aa[:n, :n] = A
+    Aa[n, :n] = C[0]                      # first delay state latches x
+    for k in range(1, d):
+        Aa[n + k, n + k - 1] = 1.0
+    Aa[:n, n + d - 1] += -contact_stiffness * B[:, 1]
+    return float(np.max(np.abs(np.linalg.eigvals(Aa))))
 
 
 def frequency_response(model: PiezoModel, freqs_hz, time_step: float = 1e-3):

@@ -75,10 +75,10 @@ def test_documented_bandwidth_and_rise_time():
     bw = pz.bandwidth_hz(M)
     t, x = pz.step_response(M)
     tr = pz.rise_time(t, x)
-    # Documented in models/piezo.py: ~21 Hz, ~16 ms; field notes range 10-50 Hz.
+    # Documented in models/piezo.py: ~21.6 Hz, ~16.1 ms; field notes range 10-50 Hz.
     assert 10.0 <= bw <= 50.0
-    assert bw == pytest.approx(21.0, abs=0.5)
-    assert tr == pytest.approx(0.0168, abs=0.0005)
+    assert bw == pytest.approx(21.6, abs=0.3)
+    assert tr == pytest.approx(0.0161, abs=0.0003)
     # A first-order-like loop has tr ≈ 0.35 / f_3dB (2.2 τ with τ = 1/(2π f)); the small
     # proportional term and the 1 ms emulation keep it within 10 %.
     assert tr == pytest.approx(0.35 / bw, rel=0.10)
@@ -162,9 +162,10 @@ def test_external_force_push_back_and_integral_rejection():
     push = 0.5e-3 - np.min(out["position"][after])
     f_over_k = 10.0 / QUIET.stiffness  # 100 µm
     # A step force on an underdamped oscillator peaks at (1 + exp(-ζπ/√(1-ζ²)))·F/k =
-    # 1.73 F/k for ζ = 0.1; the integral recovers part of it during the first period.
-    # So the push-back lies between 1·F/k and 1.73·F/k (we see ~1.47).
-    assert f_over_k <= push <= 1.73 * f_over_k
+    # 1.37 F/k for ζ = 0.3; the integral recovers part of it during the first period.
+    # So the push-back lies between 1·F/k and 1.37·F/k (we see ~1.24).
+    zeta = QUIET.damping_ratio
+    assert f_over_k <= push <= (1 + np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))) * f_over_k
     # Zero steady-state error: integral action, within 1 nm after 0.5 s.
     assert out["position"][-1] == pytest.approx(0.5e-3, abs=1e-9)
 
@@ -182,3 +183,15 @@ def test_sensor_noise_seeded_and_sized():
     err = (a["position_measured"] - a["position"])[100:]
     # 400 samples: sample std within ~10 % of the 3.5 nm assumption (chi-square, 3 sigma ~ 11 %).
     assert np.std(err) == pytest.approx(M.sensor_noise_std, rel=0.15)
+
+
+def test_contact_spring_stability():
+    # Delayed contact spring on the 300 Hz mode (models/piezo.py docstring): the default
+    # damping is stable for 1-2 ticks up to 55 N/mm (Table 8.3's steepest force slope,
+    # 8.3 N over 150 µm), a lightly damped (ζ = 0.1) actuator is not at 27 N/mm.
+    for k_c in (27e3, 55e3):
+        for d in (1, 2):
+            assert pz.contact_spectral_radius(M, k_c, d) < 1.0
+    assert pz.contact_spectral_radius(pz.PiezoModel(damping_ratio=0.1), 27e3, 1) > 1.0
+    with pytest.raises(ValueError, match="delay_steps"):
+        pz.contact_spectral_radius(M, 27e3, 0)
