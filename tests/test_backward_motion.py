@@ -106,7 +106,7 @@ def test_expert_touches_down_softer(segmented):
         for m in motions:
             i1 = m.record_span[1]
             peaks[d.role].append(d.fn[i1:i1 + 10].max() - 4.0)  # above the 4 N stroke force
-    # generator: 300 N/(m/s) x normal speed; measured means ~0.7 N vs ~1.8 N
+    # generator: 300 N/(m/s) x normal speed + 0.1 N noise; measured means 0.85 N vs 1.7-1.9 N
     assert np.mean(peaks["expert"]) < 0.6 * np.mean(peaks["experienced"])
 
 
