@@ -1,0 +1,106 @@
+"""The teleoperation diagram of thesis §6.2 (Figure 6.4): the cell plus its software.
+
+Software around the cell (the same in a simulated and a hardware build):
+- the hexapod is commanded to the end of the feed move once; its controller moves at
+  the set velocity (the C-887's VLS), i.e. the feed rate (§6.1.1: "constant velocity
+  control is performed by the controller of the hexapod");
+- the spindle runs at the scenario's speed;
+- the F/T wrench is decomposed into Fn, Ft (eq. 6.1-6.4) -> ``display.forces``;
+- Fn goes to the display (the participant's eyes) and, amplified, to the knob motor
+  (force feedback, §6.2);
+- the knob angle maps to the piezo command (60° = 1 mm, no motion counter-clockwise).
+
+``build_teleop(scenario) -> Teleop`` with the diagram, one ``VectorLogSink`` per logged
+signal (name -> (sink, units)) and the handles to read the surface.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, MatrixGain
+
+from diagrams.cell import make_cell
+from systems.force_estimator import ForceEstimator
+from systems.knob import make_force_feedback, make_knob_to_piezo
+
+UNITS = {
+    "hexapod.pose_measured": "m, m, m, rad, rad, rad",
+    "hexapod.leg_lengths": "m",
+    "hexapod.status": "0 on target, 1 moving, 2 refused",
+    "piezo.position_measured": "m",
+    "piezo.amplifier_voltage": "V",
+    "knob.angle_measured": "rad",
+    "knob.torque_measured": "N*m",
+    "knob.motor_torque": "N*m",
+    "ft_sensor.wrench": "N, N, N, N*m, N*m, N*m",
+    "ft_sensor.status": "0 healthy, 1 saturated",
+    "spindle.speed_measured": "rad/s",
+    "spindle.load_current": "A",
+    "spindle.load_percent": "%",
+    "truth.forces": "N (Fn, Ft)",
+    "truth.depth_of_cut": "m (up, btm)",
+    "truth.feed_rate": "m/s",
+    "truth.material_removed": "m^2",
+    "truth.tool_deflection": "m (dz_up, dz_btm, dy_up, dy_btm)",
+    "truth.piezo_position": "m",
+    "truth.hand_torque": "N*m",
+    "display.forces": "N (Fn, Ft) from eq. 6.1-6.4",
+    "piezo.command_voltage": "V",
+}
+
+
+@dataclass
+class Teleop:
+    diagram: object
+    cell: object
+    loggers: dict = field(default_factory=dict)
+
+    @property
+    def initial_surface(self):
+        return self.cell.models.surface
+
+    def surface(self, root_context):
+        """The workpiece surface as ground so far in ``root_context``."""
+        return self.cell.surface(root_context)
+
+
+def build_teleop(scenario, hardware: bool = False) -> Teleop:
+    """The §6.2 teleoperation diagram for ``scenario`` (see module docstring)."""
+    b = DiagramBuilder()
+    cell = make_cell(scenario, hardware=hardware)
+    m = cell.models
+    cell_sys = b.AddNamedSystem("cell", cell.diagram)
+    port = cell_sys.GetInputPort
+    out = cell_sys.GetOutputPort
+
+    end_pose = np.array(m.initial_pose, dtype=float)
+    end_pose[1] = m.end_y - m.tool_offset_y
+    hex_cmd = b.AddNamedSystem("feed_move", ConstantVectorSource(end_pose))
+    b.Connect(hex_cmd.get_output_port(), port("hexapod.pose_command"))
+    speed = b.AddNamedSystem("spindle_speed", ConstantVectorSource([m.spindle_speed]))
+    b.Connect(speed.get_output_port(), port("spindle.speed_command"))
+
+    estimator = b.AddNamedSystem("force_estimator", ForceEstimator(m.ft_sensor, scenario.time_step_s))
+    b.Connect(out("ft_sensor.wrench"), estimator.GetInputPort("wrench"))
+    fn_only = b.AddNamedSystem("normal_force", MatrixGain(np.array([[1.0, 0.0]])))
+    b.Connect(estimator.GetOutputPort("forces"), fn_only.get_input_port())
+    b.Connect(fn_only.get_output_port(), port("display.normal_force"))
+    feedback = b.AddNamedSystem("force_feedback", make_force_feedback(m.knob))
+    b.Connect(fn_only.get_output_port(), feedback.get_input_port(0))
+    b.Connect(feedback.get_output_port(0), port("knob.motor_torque_command"))
+    knob_map = b.AddNamedSystem("knob_to_piezo", make_knob_to_piezo(m.knob))
+    b.Connect(out("knob.angle_measured"), knob_map.get_input_port(0))
+    b.Connect(knob_map.get_output_port(0), port("piezo.command_voltage"))
+
+    loggers = {}
+    for i in range(cell_sys.num_output_ports()):
+        p = cell_sys.get_output_port(i)
+        loggers[p.get_name()] = (LogVectorOutput(p, b, scenario.time_step_s), UNITS.get(p.get_name(), ""))
+    loggers["display.forces"] = (LogVectorOutput(estimator.GetOutputPort("forces"), b,
+                                                 scenario.time_step_s), UNITS["display.forces"])
+    loggers["piezo.command_voltage"] = (LogVectorOutput(knob_map.get_output_port(0), b,
+                                                        scenario.time_step_s), "V")
+    diagram = b.Build()
+    diagram.set_name(f"teleop:{scenario.name}")
+    return Teleop(diagram=diagram, cell=cell, loggers=loggers)

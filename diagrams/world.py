@@ -1,0 +1,105 @@
+"""Scenario -> model objects of the cell (surface, geometry, device models, participant).
+
+This is where field units of a scenario become SI and where files are read; the
+systems receive ready model objects.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.ft_sensor import FtSensorModel
+from models.grinding_force import DEFAULT_MODEL as DEFAULT_FORCE_MODEL
+from models.hexapod import HexapodModel
+from models.human_operator import participant as participant_preset
+from models.knob import KnobModel
+from models.piezo import PiezoModel
+from models.spindle import SpindleModel
+from models.surface import GrindingGeometry, TwoLineSurface
+from models.tool_compliance import ToolComplianceModel
+
+#: W-frame y of the hexapod's pose y = 0 (m): the middle of a 20 mm workpiece, so that
+#: the ±22.5 mm travel of the H-824 covers the workpiece (assumption).
+HEXAPOD_Y_ORIGIN = 10e-3
+
+
+@dataclass
+class CellModels:
+    surface: TwoLineSurface
+    geometry: GrindingGeometry
+    force: object
+    tool: ToolComplianceModel
+    hexapod: HexapodModel
+    spindle: SpindleModel
+    piezo: PiezoModel
+    ft_sensor: FtSensorModel
+    knob: KnobModel
+    participant: object
+    initial_pose: np.ndarray
+    tool_offset_y: float
+    tool_offset_z: float
+    spindle_speed: float  # rad/s
+    feed_rate: float  # m/s
+    end_y: float  # W y where the feed move ends (m)
+
+
+def make_surface(wp) -> TwoLineSurface:
+    dy = wp.grid_um * 1e-6
+    if wp.shape == "sine":
+        return TwoLineSurface.sinusoidal(length=wp.length_mm * 1e-3, amplitude=wp.amplitude_um * 1e-6,
+                                         wavelength=wp.wavelength_mm * 1e-3,
+                                         mean_height=wp.mean_height_mm * 1e-3, dy=dy)
+    if wp.shape == "flat":
+        return TwoLineSurface.flat(length=wp.length_mm * 1e-3, height=wp.mean_height_mm * 1e-3, dy=dy)
+    if wp.shape.startswith("appendix_b"):
+        return TwoLineSurface.from_appendix_b(int(wp.shape[-1]), "before", dy=dy)
+    if wp.shape == "csv":
+        return TwoLineSurface.from_csv(wp.csv_path, dy=dy)
+    raise ValueError(f"workpiece.shape {wp.shape!r} is not known")
+
+
+def add_burrs(surface: TwoLineSurface, burrs) -> TwoLineSurface:
+    """Raise raised-cosine bumps (``height_um`` over ``width_mm``) on both scan lines."""
+    h = surface.heights().copy()
+    y = surface.y
+    for bur in burrs:
+        x = (y - bur.y_mm * 1e-3) / (bur.width_mm * 1e-3)
+        bump = np.where(np.abs(x) < 0.5, 0.5 * (1 + np.cos(2 * math.pi * x)), 0.0)
+        h += bur.height_um * 1e-6 * bump
+    out = surface.copy()
+    out.set_heights(h)
+    return out
+
+
+def cell_models(scenario) -> CellModels:
+    surface = add_burrs(make_surface(scenario.workpiece), scenario.burrs)
+    pr = scenario.process
+    # tool bottom at z = 0 for hexapod z = 0; the highest surface point sits gap below it
+    # with the piezo retracted (§6.2: "by default, the tool does not touch the workpiece")
+    z_wp0 = -pr.gap_um * 1e-6 - float(np.max(surface.heights()))
+    geometry = GrindingGeometry(z_wp0=z_wp0, y_wp0=0.0)
+    # the C-887 moves at the set velocity (VLS): the feed rate (§6.1.1)
+    hexapod = HexapodModel(max_velocity=pr.feed_rate_mm_per_s * 1e-3)
+    start_pose = np.zeros(6)
+    start_pose[1] = pr.start_y_mm * 1e-3 - HEXAPOD_Y_ORIGIN
+    feed = pr.feed_rate_mm_per_s * 1e-3
+    end_y = min(surface.y_end, pr.start_y_mm * 1e-3 + feed * scenario.duration_s)
+    return CellModels(
+        surface=surface,
+        geometry=geometry,
+        force=DEFAULT_FORCE_MODEL,
+        tool=ToolComplianceModel(),
+        hexapod=hexapod,
+        spindle=SpindleModel(),
+        piezo=PiezoModel(),
+        ft_sensor=FtSensorModel(force_noise_std=scenario.sensor.noise_N),
+        knob=KnobModel(),
+        participant=participant_preset(scenario.operator.participant),
+        initial_pose=start_pose,
+        tool_offset_y=HEXAPOD_Y_ORIGIN,
+        tool_offset_z=0.0,
+        spindle_speed=pr.spindle_speed_rpm * 2 * math.pi / 60,
+        feed_rate=feed,
+        end_y=end_y,
+    )
