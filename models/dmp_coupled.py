@@ -16,8 +16,9 @@ F(t) psi_i/sum psi * x * s (equivalent to regressing f_target / F with weights F
 
 * samples with |F| < force_floor * max|F| (default 5 %) are dropped: they carry no
   information on r and only pull the fit towards noise;
-* kernels that no significant-force sample supports are held at w = 0 by a ridge
-  (relative 1e-8), so a later rollout with force at those phases adds nothing unlearned;
+* kernels that see almost no force (rms force under the kernel < 1 % of the peak,
+  ``SUPPORT_MIN``) are held at w = 0, so a later rollout with force at those phases adds
+  nothing unlearned (least squares would give their Gaussian tails huge weights);
 * ``baseline=True`` adds an ordinary forcing term f0(x) (eq. 4.3) fitted jointly, for
   demonstrations that also move without contact (not in the thesis; default False).
 
@@ -33,8 +34,11 @@ import numpy as np
 from models.canonical import phase
 from models.dmp import DEFAULT_SCALE_THRESHOLD, DMP, integrate_transformation, scale_factors
 
-#: Relative ridge of the force-coupled regression (keeps unsupported kernels at 0).
+#: Relative ridge of the force-coupled regression (conditioning only).
 COUPLED_RIDGE = 1e-8
+#: Force occupancy of a kernel (mean (F/max|F|)^2 under its activation^2) below which
+#: it is held at w = 0 (1e-4: rms force under the kernel < 1 % of the peak).
+SUPPORT_MIN = 1e-4
 
 
 class ForceCoupledDMP(DMP):
@@ -86,7 +90,8 @@ class ForceCoupledDMP(DMP):
         F = self._force_array(force, T)
         target = self.forcing_target(Y, Yd, Ydd, tau)
         s = scale_factors(self.scale_mode, self.y0, self.goal, self.amplitude)
-        phix = self.basis.normalized(x) * x[:, None]                  # (N, k)
+        phi = self.basis.normalized(x)                                # (N, k)
+        phix = phi * x[:, None]
         k = self.n_bases
         fmax = np.max(np.abs(F), axis=0)
         for d in range(self.n_dims):
@@ -102,9 +107,21 @@ class ForceCoupledDMP(DMP):
                 self.baseline_weights[d] = 0.0
                 continue
             G = A.T @ A
-            lam = COUPLED_RIDGE * max(np.trace(G) / G.shape[0], 1e-300)
-            G[np.diag_indices_from(G)] += lam
-            w = np.linalg.solve(G, A.T @ target[use, d])
+            # force occupancy of each kernel: the share of its (squared) activation that
+            # falls on samples with force, weighted by F/max|F|.  A kernel below
+            # SUPPORT_MIN sees (almost) no force - only its Gaussian tail reaches the
+            # contact samples - and least squares would give it a huge weight: hold it at 0.
+            occ_num = ((F[use, d:d + 1] / max(fmax[d], 1e-300)) ** 2 * phi[use] ** 2).sum(0)
+            occ = occ_num / np.maximum((phi**2).sum(0), 1e-300)
+            keep = occ >= SUPPORT_MIN
+            if self.baseline:
+                keep = np.concatenate([keep, np.ones(k, bool)])
+            w = np.zeros(A.shape[1])
+            if keep.any():
+                Gk = G[np.ix_(keep, keep)]
+                lam = COUPLED_RIDGE * max(np.trace(Gk) / Gk.shape[0], 1e-300)
+                Gk[np.diag_indices_from(Gk)] += lam
+                w[keep] = np.linalg.solve(Gk, A[:, keep].T @ target[use, d])
             self.weights[d] = w[:k]
             self.baseline_weights[d] = w[k:] if self.baseline else 0.0
         self.fitted = True

@@ -65,12 +65,12 @@ def test_derivatives_of_noisy_sine_are_robust():
     rms = lambda e: float(np.sqrt(np.mean(e**2)))
     sg1, sg2 = derivatives(t, y, method="savgol")
     fd1, fd2 = derivatives(t, y, method="gradient")
-    # finite differences: noise/(sqrt(2) dt) ~ 0.71 in yd; SG (21 samples, cubic) has
-    # a noise gain ~ sqrt(12 / w^3) / dt ~ 0.036 -> measured 0.093 with bias; bound 0.15
-    assert rms(sg1 - yd_true) < 0.15
-    assert rms(sg1 - yd_true) < 0.2 * rms(fd1 - yd_true)
-    # acceleration: measured 14.6 (9 % of w^2 = 158) vs 606 for finite differences
-    assert rms(sg2 - ydd_true) < 20.0
+    # finite differences: noise/(sqrt(2) dt) ~ 0.71 in yd; SG (31 samples, quartic) has a
+    # noise gain ~ sqrt(12 / 31^3) / dt ~ 0.02 -> measured 0.052 with bias; bound 0.1
+    assert rms(sg1 - yd_true) < 0.1
+    assert rms(sg1 - yd_true) < 0.15 * rms(fd1 - yd_true)
+    # acceleration: measured 18.4 (12 % of w^2 = 158) vs 606 for finite differences
+    assert rms(sg2 - ydd_true) < 30.0
     assert rms(sg2 - ydd_true) < 0.05 * rms(fd2 - ydd_true)
 
 

@@ -1,0 +1,125 @@
+"""PSO fit of the DMP constants alpha, beta (, tau) to a demonstration (thesis §4.3, §5.3).
+
+Particle (eq. 4.13): P = [alpha, beta, tau]; fitness (eq. 4.14): the mean squared error
+between the DMP rollout and the demonstration, MSE = 1/(N D) sum e^2, where for every
+particle the weights are re-learned (least squares, eq. 4.5-4.7) with that particle's
+constants before the rollout.
+
+Identifiability (field notes §6): in tau^2 ydd = alpha (beta (g - y) - tau yd) + f,
+alpha and tau act (almost) only through alpha / tau when the learned term absorbs
+the rest, so a 3-parameter fit returns alpha anywhere along a valley at the same cost.
+The default therefore **fixes tau to the demonstration's duration** (which also places
+the bases on the demonstration) and fits [alpha, beta] only; ``fit_tau=True`` gives the
+thesis's full particle [alpha, beta, tau] (then only the cost, not alpha, is
+reproducible).  Derivatives of the demonstration are computed once and reused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from models.derivatives import derivatives
+from models.dmp import DMP, validate_demo
+from models.dmp_coupled import ForceCoupledDMP
+from models.pso import PSOResult, pso_minimize
+
+DEFAULT_BOUNDS = {"alpha": (2.0, 100.0), "beta": (0.5, 50.0)}
+
+
+@dataclass
+class FitResult:
+    """alpha, beta (-), tau (s), cost = MSE (demo units^2), model (fitted, with these
+    constants), params (the optimised vector), pso (the optimiser's record)."""
+
+    alpha: float
+    beta: float
+    tau: float
+    cost: float
+    model: DMP
+    params: np.ndarray
+    pso: PSOResult | None = None
+
+
+def make_model(kind: str, n_dims: int, n_bases: int, alpha: float, beta: float, **kw) -> DMP:
+    """A DMP ("dmp") or force-coupled DMP ("coupled") with the given constants."""
+    if kind == "dmp":
+        return DMP(n_dims, n_bases, alpha, beta, **kw)
+    if kind == "coupled":
+        return ForceCoupledDMP(n_dims, n_bases, alpha, beta, **kw)
+    raise ValueError(f"model must be 'dmp' or 'coupled', got {kind!r}")
+
+
+def make_cost(t, Y, model: str = "dmp", force=None, n_bases: int = 50,
+              fit_tau: bool = False, **model_kw) -> Callable[[np.ndarray], float]:
+    """Fitness of eq. 4.14 as a function of params [alpha, beta] (or [alpha, beta, tau]).
+
+    t (N,) s, Y (N, D) or (N,); force (N,) or (N, D) in N for model="coupled".
+    An unstable or invalid parameter set costs +inf.
+    """
+    t, Y = validate_demo(t, Y)
+    if model == "coupled" and force is None:
+        raise ValueError("model='coupled' needs the demonstration's force (N)")
+    Yd, Ydd = derivatives(t, Y)
+    T = t - t[0]
+    duration = T[-1]
+    n_dims = Y.shape[1]
+
+    def cost(params) -> float:
+        p = np.asarray(params, dtype=float)
+        alpha, beta = p[0], p[1]
+        tau = p[2] if fit_tau else duration
+        try:
+            m = make_model(model, n_dims, n_bases, alpha, beta, **model_kw)
+            if model == "coupled":
+                m.fit(T, Y, force, tau=tau, Yd=Yd, Ydd=Ydd)
+                # roll out over the demo's own time base with the demo's force
+                _, Yr, _, _ = m.rollout(force, n_steps=T.size - 1, tau=tau)
+            else:
+                m.fit(T, Y, tau=tau, Yd=Yd, Ydd=Ydd)
+                _, Yr, _, _ = m.rollout(n_steps=T.size - 1, tau=tau)
+        except (ValueError, np.linalg.LinAlgError):
+            return np.inf
+        e = Yr - Y
+        return float(np.mean(e * e))  # eq. 4.14 over all samples and dimensions
+
+    return cost
+
+
+def fit_dmp_parameters(t, Y, model: str = "dmp", force=None, n_bases: int = 50,
+                       bounds: dict | None = None, fit_tau: bool = False,
+                       tau_bounds: tuple | None = None, seed=0, n_particles: int = 16,
+                       max_iter: int = 40, tol: float = 1e-6, patience: int = 8,
+                       **model_kw) -> FitResult:
+    """PSO (eq. 4.10-4.12) of [alpha, beta] (or eq. 4.13's [alpha, beta, tau]) for eq. 4.14.
+
+    bounds: {"alpha": (lo, hi), "beta": (lo, hi)}, default ``DEFAULT_BOUNDS``;
+    tau_bounds: (lo, hi) s with fit_tau, default 0.5-2 x the demo duration.
+    Returns a ``FitResult`` whose model is re-fitted with the best constants.
+    """
+    b = dict(DEFAULT_BOUNDS)
+    b.update(bounds or {})
+    box = [b["alpha"], b["beta"]]
+    t_arr = np.asarray(t, dtype=float)
+    duration = float(t_arr[-1] - t_arr[0])
+    if fit_tau:
+        box.append(tau_bounds or (0.5 * duration, 2.0 * duration))
+    cost = make_cost(t, Y, model, force, n_bases, fit_tau, **model_kw)
+    res = pso_minimize(cost, box, n_particles=n_particles, max_iter=max_iter, tol=tol,
+                       patience=patience, seed=seed)
+    return finish_fit(t, Y, res.x, res.cost, model, force, n_bases, fit_tau, res, **model_kw)
+
+
+def finish_fit(t, Y, params, cost, model="dmp", force=None, n_bases=50, fit_tau=False,
+               pso=None, **model_kw) -> FitResult:
+    """Re-fit the model with the given constants and wrap the result."""
+    t, Y = validate_demo(t, Y)
+    p = np.asarray(params, dtype=float)
+    tau = float(p[2]) if fit_tau else float(t[-1] - t[0])
+    m = make_model(model, Y.shape[1], n_bases, float(p[0]), float(p[1]), **model_kw)
+    if model == "coupled":
+        m.fit(t, Y, force, tau=tau)
+    else:
+        m.fit(t, Y, tau=tau)
+    return FitResult(float(p[0]), float(p[1]), tau, float(cost), m, p, pso)
