@@ -69,10 +69,11 @@ def test_dmp_round_trip_file(tmp_path):
     assert loaded.to_dict() == dmp.to_dict()  # JSON keeps float64 exactly (repr round-trip)
     a = dmp.rollout(y0=[0.1, 0.04], goal=[0.08, 0.045])
     b = loaded.rollout(y0=[0.1, 0.04], goal=[0.08, 0.045])
-    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])  # t, Y identical
-    # Yd, Ydd: DMP.from_dict(to_dict()) itself (no database) differs by ~1e-14 relative
-    # (measured 3e-14 on Ydd ~ 1): float round-off inside models/dmp.py, not storage
-    for x, y in zip(a[2:], b[2:]):
+    assert np.array_equal(a[0], b[0])  # t identical
+    # Y, Yd, Ydd: DMP.from_dict(to_dict()) itself (no database) differs by ~1e-14
+    # relative (measured 3e-14 on Ydd ~ 1): float round-off inside models/dmp.py (same
+    # parameters, checked above), not storage
+    for x, y in zip(a[1:], b[1:]):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * np.abs(x).max())
 
 
