@@ -30,6 +30,14 @@ deburring expert", §8.5.3).
    learned shape, field notes §6).  ``GeneratedPath.tried`` lists the rejected entries
    and why; if none fits, ``NoFeasiblePathError`` (a ValueError) says so.
 
+**Overshoot near the goal** (measured on the seed-0 library, 1 kHz): the demonstrated
+segments end still moving (the hand touches down at 10-45 mm/s), so the last DMP passes
+the goal and the attractor pulls it back: the paths dip 56-194 um below the goal's Z
+(the tangential expert chains least) and end within 0.05-0.3 um of the goal after the
+2 tau settle.  A caller that must not touch the surface either sets the goal above it
+(the thesis stops 100 um short and then touches in a straight line, §9.3) or puts the
+surface into ``z_range``, which makes the fallback prefer chains that stay above it.
+
 Persistence: ``save(db)`` writes every single-demonstration entry through
 ``models.dmp_database`` (segments of kind 'backward_approach' / 'backward_curve' with
 ``motion_index``, ``order_in_motion``, start/goal, and the DMP's ``to_dict()``);
