@@ -133,6 +133,31 @@ def leg_lengths_unchecked(model: HexapodModel, pose) -> np.ndarray:
     return np.linalg.norm(leg_vectors(model, pose), axis=1)
 
 
+def make_inverse_kinematics(model: HexapodModel):
+    """A fast ``legs(pose) -> (6,) array`` for repeated use (the joints are precomputed;
+    no validation). Same result as :func:`leg_lengths_unchecked`."""
+    c = np.asarray(model.pivot)
+    p_rel = platform_joints(model) - c
+    offset = c + np.array([0.0, 0.0, model.neutral_height]) - base_joints(model)  # (6, 3)
+    cos, sin, sqrt = np.cos, np.sin, np.sqrt
+
+    def legs(pose) -> np.ndarray:
+        x, y, z, u, v, w = pose
+        cu, su, cv, sv, cw, sw = cos(u), sin(u), cos(v), sin(v), cos(w), sin(w)
+        rt = np.array([  # R transposed, R = Rz(w) Ry(v) Rx(u)
+            [cw * cv, sw * cv, -sv],
+            [cw * sv * su - sw * cu, sw * sv * su + cw * cu, cv * su],
+            [cw * sv * cu + sw * su, sw * sv * cu - cw * su, cv * cu],
+        ])
+        vec = p_rel @ rt + offset
+        vec[:, 0] += x
+        vec[:, 1] += y
+        vec[:, 2] += z
+        return sqrt((vec * vec).sum(axis=1))
+
+    return legs
+
+
 def neutral_leg_length(model: HexapodModel) -> float:
     """Leg length at the neutral pose (all six are equal by symmetry), m."""
     return float(leg_lengths_unchecked(model, np.zeros(6))[0])

@@ -44,6 +44,9 @@ class Hexapod(LeafSystem):
             raise ValueError(f"initial_pose is unreachable: {e}") from None
         self._model = model
         self._dt = float(time_step)
+        self._ik = hx.make_inverse_kinematics(model)
+        self._vmax_dt = model.max_velocity * self._dt
+        self._wmax_dt = model.max_angular_velocity * self._dt
         self._u = self.DeclareVectorInputPort("pose_command", 6)
         self._pose = self.DeclareDiscreteState(BasicVector(q0))
         self._legs = self.DeclareDiscreteState(BasicVector(legs0))
@@ -60,8 +63,7 @@ class Hexapod(LeafSystem):
         memory = context.get_discrete_state(self._memory).get_value()
         status = context.get_discrete_state(self._status).GetAtIndex(0)
         target = memory[:6]
-        changed = not np.array_equal(cmd, memory[6:])
-        if changed:
+        if not np.array_equal(cmd, memory[6:]):  # validate only a changed command
             refused = False
             try:
                 hx.check_pose(self._model, cmd)
@@ -73,14 +75,23 @@ class Hexapod(LeafSystem):
         else:
             refused = status == STATUS_REFUSED
         pose = context.get_discrete_state(self._pose).get_value()
-        if np.array_equal(pose, target):
+        d = target - pose
+        if not d.any():
             new_status = STATUS_REFUSED if refused else STATUS_ON_TARGET
         else:
-            new_pose = hx.step_toward(self._model, pose, target, self._dt)
+            # hx.step_toward, inlined on floats (this runs every tick of a feed move)
+            dx, dy, dz, du, dv, dw = d.tolist()
+            dist_t = (dx * dx + dy * dy + dz * dz) ** 0.5
+            dist_r = (du * du + dv * dv + dw * dw) ** 0.5
+            frac = 1.0
+            if dist_t > 0.0:
+                frac = min(frac, self._vmax_dt / dist_t)
+            if dist_r > 0.0:
+                frac = min(frac, self._wmax_dt / dist_r)
+            arrived = frac >= 1.0
+            new_pose = np.array(target) if arrived else pose + frac * d
             discrete_state.get_mutable_vector(self._pose).SetFromVector(new_pose)
-            discrete_state.get_mutable_vector(self._legs).SetFromVector(
-                hx.leg_lengths_unchecked(self._model, new_pose))
-            arrived = np.array_equal(new_pose, target)
+            discrete_state.get_mutable_vector(self._legs).SetFromVector(self._ik(new_pose))
             new_status = STATUS_REFUSED if refused else (STATUS_ON_TARGET if arrived else STATUS_MOVING)
         if new_status != status:
             discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(new_status))

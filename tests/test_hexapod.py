@@ -38,6 +38,14 @@ def test_neutral_pose_gives_equal_legs():
     assert legs[0] == pytest.approx(0.175690, abs=1e-6)
 
 
+def test_fast_inverse_kinematics_matches_reference():
+    ik = hx.make_inverse_kinematics(M)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q = rng.uniform(-1, 1, 6) * np.asarray(M.travel)
+        np.testing.assert_allclose(ik(q), hx.leg_lengths_unchecked(M, q), rtol=0, atol=1e-15)
+
+
 def test_rotation_convention_matches_scipy():
     # U then V then W about space-fixed axes (field notes §3) = scipy's extrinsic 'xyz'.
     angles = [0.1, -0.05, 0.2]
@@ -94,6 +102,19 @@ def test_step_toward_speed_limit():
     assert np.linalg.norm(nxt[:3]) == pytest.approx(1e-6, rel=1e-12)
     np.testing.assert_allclose(nxt[0], nxt[1])
     np.testing.assert_array_equal(hx.step_toward(M, tgt - 1e-7, tgt, 1e-3), tgt)
+    # rotation-limited move: 10 mrad/s (assumption) for 1 ms
+    nxt = hx.step_toward(M, cur, np.array([0, 0, 0, 0, 0, 0.1]), 1e-3)
+    assert nxt[5] == pytest.approx(1e-5, rel=1e-12)
+
+
+def test_system_step_matches_model_step_toward():
+    # The system inlines step_toward for speed: the two must agree.
+    h = Hexapod(M, initial_pose=[1e-3, 0, 0, 0, 0, 0.01])
+    c = h.CreateDefaultContext()
+    cmd = np.array([0, 5e-3, -1e-3, 0.01, 0, 0])
+    h.get_input_port(0).FixValue(c, cmd)
+    got = h.EvalUniquePeriodicDiscreteUpdate(c).get_vector(0).CopyToVector()
+    np.testing.assert_allclose(got, hx.step_toward(M, [1e-3, 0, 0, 0, 0, 0.01], cmd, 1e-3), atol=1e-16)
 
 
 def _run(cmd, t_end, initial_pose=None):
