@@ -36,9 +36,8 @@ class ForceEstimator(LeafSystem):
         self.DeclareStateOutputPort("forces", self._x)
 
     def _update(self, context, discrete_state):
-        w = self._u.Eval(context)
-        fx, fy = w[0], w[1]
-        ft_ = (w[5] - self._dx * fy + self._dy * fx) * self._inv_r
+        fx, fy, _, _, _, tz = self._u.Eval(context).tolist()  # floats: cheaper than numpy scalars
+        ft_ = (tz - self._dx * fy + self._dy * fx) * self._inv_r
         rad = fx * fx + fy * fy - ft_ * ft_
-        fn = np.sqrt(rad) if rad > 0.0 else 0.0  # eq. 6.4, radicand clamped at 0 (noise)
-        discrete_state.get_mutable_vector(0).SetFromVector([fn, ft_])
+        fn = rad ** 0.5 if rad > 0.0 else 0.0  # eq. 6.4, radicand clamped at 0 (noise)
+        discrete_state.get_mutable_vector(0).SetFromVector(np.array([fn, ft_]))

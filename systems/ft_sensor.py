@@ -58,19 +58,27 @@ class FtSensor(LeafSystem):
     def seed(self) -> int:
         return self._seed
 
+    def _noise_block(self, b: int) -> np.ndarray:
+        # memoised: recomputing a block gives the same numbers, so this is no hidden state
+        if b != self._block_index:
+            unit = np.random.default_rng([self._seed, b]).standard_normal((_BLOCK, 6))
+            self._unit_block = unit
+            self._block = self._bias + self._std * unit  # bias + scaled noise, per tick
+            self._block_index = b
+        return self._block
+
     def unit_noise(self, tick: int) -> np.ndarray:
         """Standard-normal 6-vector of tick ``tick``: a pure function of (seed, tick)."""
         b, i = divmod(int(tick), _BLOCK)
-        if b != self._block_index:  # memoised: recomputing the block gives the same numbers
-            self._block = np.random.default_rng([self._seed, b]).standard_normal((_BLOCK, 6))
-            self._block_index = b
-        return self._block[i]
+        self._noise_block(b)
+        return self._unit_block[i].copy()
 
     def _update(self, context, discrete_state):
-        tick = int(round(context.get_time() / self._time_step))
-        f = self._u.Eval(context)
-        raw = self._W @ f + self._bias + self._std * self.unit_noise(tick)
-        clipped = np.clip(raw, -self._lim, self._lim)
-        saturated = bool(np.any(clipped != raw))
-        discrete_state.get_mutable_vector(0).SetFromVector(clipped)
-        discrete_state.get_mutable_vector(1).SetAtIndex(0, 1.0 if saturated else 0.0)
+        b, i = divmod(int(round(context.get_time() / self._time_step)), _BLOCK)
+        raw = self._W @ self._u.Eval(context) + self._noise_block(b)[i]
+        if (np.abs(raw) > self._lim).any():  # rare: saturated
+            discrete_state.get_mutable_vector(0).SetFromVector(np.clip(raw, -self._lim, self._lim))
+            discrete_state.get_mutable_vector(1).SetAtIndex(0, 1.0)
+        else:
+            discrete_state.get_mutable_vector(0).SetFromVector(raw)
+            discrete_state.get_mutable_vector(1).SetAtIndex(0, 0.0)

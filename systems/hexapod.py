@@ -63,7 +63,10 @@ class Hexapod(LeafSystem):
         memory = context.get_discrete_state(self._memory).get_value()
         status = context.get_discrete_state(self._status).GetAtIndex(0)
         target = memory[:6]
-        if not np.array_equal(cmd, memory[6:]):  # validate only a changed command
+        changed = not np.array_equal(cmd, memory[6:])
+        if not changed and status == STATUS_ON_TARGET:
+            return  # holding: nothing to update (the discrete state is pre-filled)
+        if changed:  # validate only a changed command
             refused = False
             try:
                 hx.check_pose(self._model, cmd)

@@ -36,8 +36,9 @@ class Knob(LeafSystem):
         super().__init__()
         _check(model)
         Ad, Bd = kn.discrete_dynamics(model, time_step)
-        self._Ad = Ad
-        self._Bd = Bd[:, 0]
+        # as Python floats: a 2-state update is cheaper in scalar arithmetic than numpy
+        (self._a00, self._a01), (self._a10, self._a11) = Ad.tolist()
+        self._b0, self._b1 = Bd[:, 0].tolist()
         self._q = model.angle_resolution
         self._lim = model.motor_torque_limit
         self._hand = self.DeclareVectorInputPort("hand_torque", 1)
@@ -56,10 +57,12 @@ class Knob(LeafSystem):
         tau_h = self._hand.Eval(context)[0]
         tau_m = self._cmd.Eval(context)[0]
         tau_m = min(max(tau_m, -self._lim), self._lim)  # motor torque limit
-        x = context.get_discrete_state(self._x).get_value()
-        x_new = self._Ad @ x + self._Bd * (tau_h - tau_m)
-        discrete_state.get_mutable_vector(self._x).SetFromVector(x_new)
-        discrete_state.get_mutable_vector(self._angle).SetAtIndex(0, round(x_new[0] / self._q) * self._q)
+        th, om = context.get_discrete_state(self._x).get_value().tolist()
+        tau = tau_h - tau_m
+        th_new = self._a00 * th + self._a01 * om + self._b0 * tau  # exact ZOH of eq. (1)
+        om_new = self._a10 * th + self._a11 * om + self._b1 * tau
+        discrete_state.get_mutable_vector(self._x).SetFromVector(np.array([th_new, om_new]))
+        discrete_state.get_mutable_vector(self._angle).SetAtIndex(0, round(th_new / self._q) * self._q)
         discrete_state.get_mutable_vector(self._torque).SetAtIndex(0, tau_h)
         discrete_state.get_mutable_vector(self._motor).SetAtIndex(0, tau_m)
 
