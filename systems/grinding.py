@@ -1,0 +1,143 @@
+"""Drake system of the grinding process: removal, depth of cut and force (thesis §6-8).
+
+``GrindingProcess(force_model=None, surface=None, geometry=None, time_step=1e-3)``
+    input  ``tool_position``      (2: y_tool, z_tool of the undeflected tool bottom in W; m)
+    input  ``workpiece_position`` (1: piezo position p; m)
+    input  ``tool_deflection``    (4: dz_up, dz_btm, dy_up, dy_btm; m)
+    input  ``spindle_speed``      (1: rad/s)
+    output ``forces``           (2: Fn, Ft; N), state output
+    output ``depth_of_cut``     (2: up, btm true engaged depth; m), state output
+    output ``feed_rate``        (1: tool speed along Y relative to the workpiece; m/s),
+                                state output; from successive tool positions (eq. 6.5
+                                neglects the piezo's velocity, which is along Z); 0 at the
+                                first tick
+    output ``material_removed`` (1: cumulative removed area, both lines summed; m²), state
+
+One periodic discrete update per tick: the deflected tool circles (README frames: line j
+at ``(y_tool + dy_j, z_tool + dz_j)``; workpiece surface at ``z_wp0 + p + h_j(y - y_wp0)``)
+clip the height field (models/surface.py), and the force of the true engaged depth
+(mean of the two lines), feed and spindle speed (models/grinding_force.py) is latched.
+Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
+
+The height field is a discrete state group (``[h_up..., h_btm..., y_prev, has_prev,
+h_bound, copies of Fn, d_up, d_btm, feed]``), so every context has its own surface; :meth:`surface` returns a copy for plots.
+Measured (benchmarks/grinding_calibration.py): a discrete group was cheaper than abstract
+state holding a Python surface, whose per-tick clone is a Python deepcopy.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from models import grinding_force as gf
+from models.surface import GrindingGeometry, TwoLineSurface
+
+
+class GrindingProcess(LeafSystem):
+    """Tool/workpiece interaction on two scan lines (see module docstring for ports)."""
+
+    def __init__(self, force_model: gf.GrindingForceModel | None = None,
+                 surface: TwoLineSurface | None = None,
+                 geometry: GrindingGeometry | None = None, time_step: float = 1e-3):
+        super().__init__()
+        force_model = gf.DEFAULT_MODEL if force_model is None else force_model
+        surface = TwoLineSurface.sinusoidal() if surface is None else surface
+        geometry = GrindingGeometry() if geometry is None else geometry
+        if not isinstance(force_model, gf.GrindingForceModel):
+            raise ValueError(f"force_model must be a GrindingForceModel, got {type(force_model).__name__}")
+        if not isinstance(surface, TwoLineSurface):
+            raise ValueError(f"surface must be a TwoLineSurface, got {type(surface).__name__}")
+        if not isinstance(geometry, GrindingGeometry):
+            raise ValueError(f"geometry must be a GrindingGeometry, got {type(geometry).__name__}")
+        if not (math.isfinite(time_step) and time_step > 0):
+            raise ValueError(f"time_step must be > 0 s, got {time_step!r}")
+        self._force = force_model
+        self._geometry = geometry
+        self._dt = float(time_step)
+        self._n = surface.n
+        self._dy = surface.dy
+        self._y0 = surface.y0
+        # Scratch buffers only (no state): shared by all contexts of this system.
+        self._cutter = surface.make_cutter(geometry.r_tool)
+
+        self._u_tool = self.DeclareVectorInputPort("tool_position", 2)
+        self._u_wp = self.DeclareVectorInputPort("workpiece_position", 1)
+        self._u_defl = self.DeclareVectorInputPort("tool_deflection", 4)
+        self._u_spin = self.DeclareVectorInputPort("spindle_speed", 1)
+
+        self._s_forces = self.DeclareDiscreteState(2)
+        self._s_depth = self.DeclareDiscreteState(2)
+        self._s_feed = self.DeclareDiscreteState(1)
+        self._s_removed = self.DeclareDiscreteState(1)
+        field = np.concatenate([surface.flat_vector(), self._tail(surface)])
+        self._s_field = self.DeclareDiscreteState(BasicVector(field))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+
+        self.DeclareStateOutputPort("forces", self._s_forces)
+        self.DeclareStateOutputPort("depth_of_cut", self._s_depth)
+        self.DeclareStateOutputPort("feed_rate", self._s_feed)
+        self.DeclareStateOutputPort("material_removed", self._s_removed)
+
+    @property
+    def geometry(self) -> GrindingGeometry:
+        return self._geometry
+
+    @property
+    def force_model(self) -> gf.GrindingForceModel:
+        return self._force
+
+    def surface(self, context) -> TwoLineSurface:
+        """A copy of the height field in ``context`` (workpiece frame, m)."""
+        v = context.get_discrete_state(self._s_field).get_value()
+        return TwoLineSurface(np.asarray(v[: 2 * self._n]).reshape(2, self._n), self._dy, self._y0)
+
+    def set_surface(self, context, surface: TwoLineSurface) -> None:
+        """Replace the height field in ``context`` (same grid) and reset the feed memory."""
+        if not isinstance(surface, TwoLineSurface):
+            raise ValueError(f"surface must be a TwoLineSurface, got {type(surface).__name__}")
+        if (surface.n, surface.dy, surface.y0) != (self._n, self._dy, self._y0):
+            raise ValueError(f"surface grid (n, dy, y0) must be {(self._n, self._dy, self._y0)}, "
+                             f"got {(surface.n, surface.dy, surface.y0)}")
+        field = np.concatenate([surface.flat_vector(), self._tail(surface)])
+        context.SetDiscreteState(self._s_field, field)
+        for i, size in ((self._s_forces, 2), (self._s_depth, 2), (self._s_feed, 1)):
+            context.SetDiscreteState(i, np.zeros(size))
+
+    @staticmethod
+    def _tail(surface: TwoLineSurface) -> list:
+        # y_prev, has_prev, height bound, last Fn, d_up, d_btm, feed (copies of the outputs)
+        return [0.0, 0.0, surface.height_bound(), 0.0, 0.0, 0.0, 0.0]
+
+    def _update(self, context, dstate):
+        y_tool, z_tool = self._u_tool.Eval(context).tolist()
+        p = self._u_wp.Eval(context).item()
+        dz_up, dz_btm, dy_up, dy_btm = self._u_defl.Eval(context).tolist()
+        omega = self._u_spin.Eval(context).item()
+        n2 = 2 * self._n
+        field = dstate.get_mutable_value(4)
+        # Tail: memory of the feed and copies of the outputs, so that unchanged output
+        # groups need no write (each state access is a ~1 µs binding call).
+        y_prev, has_prev, hbound, fn0, d_up0, d_btm0, v0 = field[n2:].tolist()
+        v = (y_tool - y_prev) / self._dt if has_prev else 0.0
+        g = self._geometry
+        zb = g.z_wp0 + p
+        yw = y_tool - g.y_wp0
+        d_up, d_btm, area = self._cutter.cut(
+            field[:n2].reshape(2, self._n), yw + dy_up, z_tool + dz_up - zb,
+            yw + dy_btm, z_tool + dz_btm - zb, hbound)
+        fn, ft = self._force.forces(0.5 * (d_up + d_btm), v, omega)
+        field[n2:] = (y_tool, 1.0, hbound, fn, d_up, d_btm, v)
+        if fn != fn0:
+            x = dstate.get_mutable_value(0)
+            x[0] = fn
+            x[1] = ft
+        if d_up != d_up0 or d_btm != d_btm0:
+            x = dstate.get_mutable_value(1)
+            x[0] = d_up
+            x[1] = d_btm
+        if v != v0:
+            dstate.get_mutable_value(2)[0] = v
+        if area:
+            dstate.get_mutable_value(3)[0] += area

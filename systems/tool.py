@@ -1,0 +1,58 @@
+"""Drake system of the tool's compliance (models/tool_compliance.py; thesis §7.1, §8.1).
+
+``ToolCompliance(model=None, time_step=1e-3, tau=TAU_TOOL)``
+    input  ``forces``     (2: Fn, Ft on the tool; N)
+    output ``deflection`` (4: dz_up, dz_btm, dy_up, dy_btm; m), state output
+
+Each tick the deflection state moves toward the static deflection of the force sampled
+at that tick, ``δ <- δ + α (δ_ss(F) - δ)``, ``α = 1 - exp(-dt/τ)`` (a first-order lag;
+``tau = 0`` gives "the deflection of the last tick's force"). The real tool is faster
+than 1 ms; the default τ = 2 ms is a numerical regularisation that keeps the explicit
+force/depth/deflection loop contracting at first contact (see TAU_TOOL), and the steady
+state does not depend on it. Being a state output, ``deflection`` breaks the algebraic
+loop with systems/grinding.py (field notes §2, §5).
+"""
+from __future__ import annotations
+
+import math
+
+from pydrake.systems.framework import LeafSystem
+
+from models import tool_compliance as tc
+
+
+class ToolCompliance(LeafSystem):
+    """Holder clearance + bending of the cBN tool, lagged (see module docstring)."""
+
+    def __init__(self, model: tc.ToolComplianceModel | None = None, time_step: float = 1e-3,
+                 tau: float = tc.TAU_TOOL):
+        super().__init__()
+        model = tc.DEFAULT_MODEL if model is None else model
+        if not isinstance(model, tc.ToolComplianceModel):
+            raise ValueError(f"model must be a ToolComplianceModel, got {type(model).__name__}")
+        if not (math.isfinite(time_step) and time_step > 0):
+            raise ValueError(f"time_step must be > 0 s, got {time_step!r}")
+        self._model = model
+        self._alpha = tc.lag_factor(time_step, tau)
+        self._time_step = float(time_step)
+        self._u = self.DeclareVectorInputPort("forces", 2)
+        self._x = self.DeclareDiscreteState(4)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+        self.DeclareStateOutputPort("deflection", self._x)
+
+    @property
+    def model(self) -> tc.ToolComplianceModel:
+        return self._model
+
+    @property
+    def alpha(self) -> float:
+        """Lag factor per tick, 1 - exp(-dt/τ)."""
+        return self._alpha
+
+    def _update(self, context, discrete_state):
+        fn, ft = self._u.Eval(context).tolist()
+        x = discrete_state.get_mutable_value(0)
+        a = self._alpha
+        t = self._model.deflection(fn, ft)
+        for i in range(4):
+            x[i] += a * (t[i] - x[i])
