@@ -11,7 +11,9 @@ accelerations.  Two smoothing differentiators are offered:
   degree, linear and fast; the window sets the noise/bias trade-off.
 * ``"spline"``: a cubic smoothing spline (scipy.interpolate.make_smoothing_spline) whose
   smoothing parameter is chosen by generalised cross-validation; it needs no window and
-  handles non-uniform sampling.
+  handles non-uniform sampling, but is slow (~1 s per 1000-sample channel, measured).
+* ``"auto"`` (default): Savitzky-Golay, after cubic resampling to a uniform grid if the
+  time base is not uniform.
 * ``"gradient"``: plain second-order central differences (np.gradient), for clean
   synthetic data only.
 
@@ -23,7 +25,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import make_smoothing_spline
+from scipy.interpolate import CubicSpline, make_smoothing_spline
 from scipy.ndimage import convolve1d
 from scipy.signal import savgol_coeffs
 
@@ -145,14 +147,33 @@ def gradient_derivatives(t, Y):
     return yd, ydd
 
 
+def resampled_savgol_derivatives(t, Y, **kwargs):
+    """Savitzky-Golay derivatives of non-uniformly sampled data: cubic interpolation onto
+    a uniform grid with the same number of samples, savgol_derivatives there, and linear
+    interpolation of the derivatives back to t (milliseconds, unlike the GCV spline)."""
+    t, Y, squeeze = _as_2d(t, Y)
+    tu = np.linspace(t[0], t[-1], t.size)
+    Yu = CubicSpline(t, Y, axis=0)(tu)
+    ydu, yddu = savgol_derivatives(tu, Yu, **kwargs)
+    yd = np.column_stack([np.interp(t, tu, ydu[:, d]) for d in range(Y.shape[1])])
+    ydd = np.column_stack([np.interp(t, tu, yddu[:, d]) for d in range(Y.shape[1])])
+    if squeeze:
+        return yd[:, 0], ydd[:, 0]
+    return yd, ydd
+
+
 def derivatives(t, Y, method: str = "auto", **kwargs):
     """dY/dt and d2Y/dt2 of a recorded signal.
 
-    method: "auto" (Savitzky-Golay on uniform sampling, smoothing spline otherwise),
-    "savgol", "spline" or "gradient"; kwargs go to the chosen function.
+    method: "auto" (Savitzky-Golay; on non-uniform sampling after resampling, see
+    ``resampled_savgol_derivatives``), "savgol", "spline" or "gradient"; kwargs go to
+    the chosen function.
     """
     if method == "auto":
-        method = "savgol" if is_uniform(np.asarray(t, dtype=float)) else "spline"
+        if is_uniform(np.asarray(t, dtype=float)):
+            method = "savgol"
+        else:
+            return resampled_savgol_derivatives(t, Y, **kwargs)
     if method == "savgol":
         return savgol_derivatives(t, Y, **kwargs)
     if method == "spline":

@@ -134,9 +134,11 @@ def regress_weights(design: np.ndarray, target: np.ndarray, method: str = "ls",
     """Weights w (D, k) with design @ w[d] ~ target[:, d].
 
     design: (N, k) matrix; for ``"ls"`` its rows are psi_i/sum psi * xi (xi = x * s);
-    target: (N, D).  ``"lwr"`` (eq. 4.6-4.7) needs ``basis_weights`` (N, k), the raw
-    kernel activations psi_i, and a design whose column i is xi for every i; it solves
-    w_i = sum_t psi_i xi f / sum_t psi_i xi^2 for each kernel independently.
+    target: (N, D).  ``"lwr"`` needs ``basis_weights`` (N, k), the raw kernel activations
+    psi_i, and a design whose column i is xi for every i; it solves
+    w_i = sum_t psi_i xi f / sum_t psi_i xi^2 for each kernel independently.  (Eq. 4.6-4.7
+    as printed divide f_target by x (g - y0), singular as x -> 0 or g -> y0; this is the
+    locally weighted regression of Schaal [26] that the thesis cites for them.)
     """
     if method == "ls":
         G = design.T @ design
@@ -223,7 +225,10 @@ def integrate_transformation(alpha: float, beta: float, tau: float, dt: float,
         w += Bm[None, :, None] * vm[:, None, :]
     X[1] = A @ X[0] + w[0]
     if n > 2:
-        q = w[1:] + np.einsum("ij,kjd->kid", A - tr * np.eye(2), w[:-1])
+        M = A - tr * np.eye(2)
+        q = w[1:].copy()
+        q[:, 0] += M[0, 0] * w[:-1, 0] + M[0, 1] * w[:-1, 1]
+        q[:, 1] += M[1, 0] * w[:-1, 0] + M[1, 1] * w[:-1, 1]
         zi = np.stack([tr * X[1] - det * X[0], -det * X[1]])    # (2, 2, D)
         X[2:], _ = lfilter([1.0, 0.0, 0.0], [1.0, -tr, det], q, axis=0, zi=zi)
     return X[:, 0, :], X[:, 1, :]

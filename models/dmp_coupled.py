@@ -22,6 +22,13 @@ F(t) psi_i/sum psi * x * s (equivalent to regressing f_target / F with weights F
 * ``baseline=True`` adds an ordinary forcing term f0(x) (eq. 4.3) fitted jointly, for
   demonstrations that also move without contact (not in the thesis; default False).
 
+Which form fits what (measured, tests/test_dmp_coupled.py, PSO-fitted alpha, beta, 20
+bases): on paths whose forcing really is F r(x) (an "expert" of eq. 5.1 with narrow burr
+peaks) the pure form beats the standard DMP (MSE 2-44x lower on the feed, as the thesis's
+§5.3); on a hand that follows a planned path and is pushed back by the force (forcing
+f0(x) - c F) the pure form is *worse* than the standard DMP (1.6e-11 vs 1.35e-11 m^2),
+while ``baseline=True`` is 170x better (7.9e-14 m^2).
+
 ``rollout(force=...)`` takes the coupling force as an array of samples or a callable of
 t (s); ``step(state, dt, force)`` takes the force at that instant.
 """

@@ -5,13 +5,16 @@ between the DMP rollout and the demonstration, MSE = 1/(N D) sum e^2, where for 
 particle the weights are re-learned (least squares, eq. 4.5-4.7) with that particle's
 constants before the rollout.
 
-Identifiability (field notes §6): in tau^2 ydd = alpha (beta (g - y) - tau yd) + f,
-alpha and tau act (almost) only through alpha / tau when the learned term absorbs
-the rest, so a 3-parameter fit returns alpha anywhere along a valley at the same cost.
-The default therefore **fixes tau to the demonstration's duration** (which also places
-the bases on the demonstration) and fits [alpha, beta] only; ``fit_tau=True`` gives the
-thesis's full particle [alpha, beta, tau] (then only the cost, not alpha, is
-reproducible).  Derivatives of the demonstration are computed once and reused.
+Identifiability (field notes §6): in tau^2 ydd = alpha (beta (g - y) - tau yd) + f the
+transformation system only sees alpha / tau and beta / tau (f is re-learned), so
+[alpha, beta, tau] is a valley unless tau is pinned by something else.  Here tau is
+shared with the canonical system (eq. 4.4 with tau_x = tau), so it also places the
+bases on the demonstration; that pins it only weakly (measured on a 0.3 s demo: five
+seeds of the 3-parameter fit gave tau 0.314-0.317 s, alpha 27.8-28.3, costs within
+0.4 %).  The default therefore **fixes tau to the demonstration's duration** and fits
+[alpha, beta] only (five seeds then agree to 0.02 % in cost and 0.5 % in alpha);
+``fit_tau=True`` gives the thesis's full particle [alpha, beta, tau].  Derivatives of the
+demonstration are computed once and reused for every particle.
 """
 from __future__ import annotations
 

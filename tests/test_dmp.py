@@ -74,13 +74,17 @@ def test_derivatives_of_noisy_sine_are_robust():
     assert rms(sg2 - ydd_true) < 0.05 * rms(fd2 - ydd_true)
 
 
-def test_spline_derivatives_on_jittered_time_base():
+@pytest.mark.parametrize("method", ["auto", "spline"])
+def test_derivatives_on_jittered_time_base(method):
     rng = np.random.default_rng(1)
-    t = np.linspace(0, 1, 300) + rng.uniform(-3e-4, 3e-4, 300)  # non-uniform -> spline
+    t = np.linspace(0, 1, 300) + rng.uniform(-3e-4, 3e-4, 300)  # non-uniform
     w = 2 * np.pi
-    yd, _ = derivatives(t, np.sin(w * t))
-    # clean data: GCV spline is accurate to ~1e-2 of the amplitude w ~ 6.3 (measured 0.15 max at 800 pts)
-    assert np.abs(yd - w * np.cos(w * t))[10:-10].max() < 0.05 * w
+    yd, ydd = derivatives(t, np.sin(w * t), method=method)
+    # clean data: bound 1 % of the amplitude w in yd and 5 % of w^2 in ydd; measured
+    # resampled SG 2.5e-5 / 2.4e-5, GCV spline 3.1e-4 / 1.0e-2 (relative)
+    err = np.abs(yd - w * np.cos(w * t))[10:-10].max()
+    assert err < 0.01 * w
+    assert np.abs(ydd + w**2 * np.sin(w * t))[10:-10].max() < 0.05 * w**2
 
 
 # ----------------------------------------------------------------- DMP learning/rollout
