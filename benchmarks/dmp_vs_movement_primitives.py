@@ -42,6 +42,8 @@ def demos():
 def paired_median_times(fs, repeats=REPEATS):
     """Median wall time (s) of each callable; the calls are interleaved so that both
     libraries see the same load of a shared machine."""
+    for f in fs:      # warm-up: imports, caches, first-call allocations
+        f()
     ts = [[] for _ in fs]
     for _ in range(repeats):
         for k, f in enumerate(fs):
