@@ -14,19 +14,21 @@ circle passes below the surface the heights are clipped to it,
 The engaged depth of line j is how far the surface in contact reaches above the lowest
 point of the circle in contact: with ``E`` the cells where ``h > circle - ε`` (in
 contact within a band ``ε = CONTACT_BAND``),
-``d_j = max(0, max(h over E and its neighbour cells) - min(circle over E))``.
+``d_j = max(0, max(h over E) - min(circle over E))``.
 When the tool bottom is in contact this is models/README.md's
 ``d_j = surface - (z_tool + dz_j)``; when only the side of the circle touches (entering a
 wall, a burr) it grows continuously from 0; a tool hovering above the surface (even
-within ε) gets exactly 0. Taking the neighbour cells counts the uncut cell just ahead of
-the contact point, so the depth does not ripple by ``slope · dy`` as the contact point
-moves through the grid. Why the band: while feeding, each tick removes only a sliver
+within ε) gets exactly 0. Because ε >= slope · dy at the contact point (depths up to
+0.45 mm on the 10 µm grid), the uncut cell just ahead of the contact point is always in
+E, so the depth does not ripple as the contact point moves through the grid (deeper cuts
+ripple by at most ``slope · dy - ε``). Why the band: while feeding, each tick removes only a sliver
 (``slope · v · dt`` ≈ 0.08 µm thick at 0.2 mm/s), so with strict contact (ε = 0) a tool
 that springs back by more than that in one tick touches nothing, its depth jumps from
 the full depth to 0 and the force/deflection loop chatters between 0 and full force. With
 the band the depth falls smoothly by the retraction (the freshly ground surface within ε
 still counts as in contact, like the µm-scale elastic contact of a real tool) and drops
-to 0 only when the tool lifts off by more than ε.
+to 0 only when the tool lifts off by more than ε. The price: a surface that passes
+within ε below the circle without touching it also counts as in contact.
 
 Built-in shapes: :meth:`~TwoLineSurface.flat`, :meth:`~TwoLineSurface.sinusoidal` (the St37
 workpiece of §6.2; the thesis gives no dimensions, so its defaults are assumptions),
@@ -46,9 +48,10 @@ DATA = Path(__file__).parent / "data"
 DY_DEFAULT = 10e-6  # m, see module docstring
 R_TOOL = 2e-3  # m, thesis §6.2: 4 mm diameter tool
 #: *assumption*: contact band (m), see the module docstring: of the order of the elastic
-#: contact deflection / spring-back of a ground surface (µm), and 25x the largest
-#: retraction per tick that the front arc absorbs at 0.2 mm/s (slope 0.4 · 0.2 µm).
-CONTACT_BAND = 2e-6
+#: contact deflection / spring-back of a small grinding tool (a few µm), 100x the largest
+#: retraction per tick that the front arc absorbs at 0.2 mm/s (slope 0.4 · 0.2 µm), and
+#: >= slope · dy at the contact point for depths up to 0.45 mm (slope 0.8, dy = 10 µm).
+CONTACT_BAND = 8e-6
 
 #: Appendix B scan files, by figure number.
 APPENDIX_B_FILES = {
@@ -131,26 +134,15 @@ class CircleCutter:
 
     def _alloc(self, w: int):
         self._w = w
+        self._nw = -1
         self._c = np.empty((2, w))
         self._d = np.empty((2, w))
-        self._d3 = np.empty((2, w))
         self._m = np.empty((2, w), dtype=bool)
 
-    def _circle_row(self, out: np.ndarray, i0: int, nw: int, yc: float, zc: float) -> int:
-        """Write the circle of one line on cells i0..i0+nw into ``out``; return its centre cell."""
-        s = (yc - self.y0) / self.dy
-        ic = math.floor(s)
-        q = int((s - ic) * self.SUBCELLS + 0.5)
-        if q == self.SUBCELLS:
-            ic += 1
-            q = 0
-        k = i0 - ic + self._k0
-        if 0 <= k and k + nw <= self._table.shape[1]:
-            np.add(self._table[q, k:k + nw], zc, out=out)
-        else:  # lines far apart in y: outside the table, compute directly
-            u = self.y[i0:i0 + nw] - yc
-            out[:] = zc + self.r - np.sqrt(np.maximum(self.r * self.r - u * u, 0.0))
-        return ic
+    def _circle_direct(self, out: np.ndarray, i0: int, nw: int, yc: float, zc: float):
+        """Exact circle on cells i0..i0+nw (when the lines are too far apart for the table)."""
+        u = self.y[i0:i0 + nw] - yc
+        out[:] = zc + self.r - np.sqrt(np.maximum(self.r * self.r - u * u, 0.0))
 
     def cut(self, h: np.ndarray, yc_up: float, zc_up: float, yc_btm: float, zc_btm: float,
             hmax: float) -> tuple[float, float, float]:
@@ -181,13 +173,39 @@ class CircleCutter:
         nw = i1 - i0
         if nw < 2:
             return 0.0, 0.0, 0.0
-        if nw > self._w:
-            self._alloc(nw)
-        c = self._c[:, :nw]
-        ic_up = self._circle_row(c[0], i0, nw, yc_up, zc_up) - i0
-        ic_btm = self._circle_row(c[1], i0, nw, yc_btm, zc_btm) - i0
+        if nw != self._nw:  # views of the scratch buffers, reused while nw is unchanged
+            if nw > self._w:
+                self._alloc(nw)
+            self._nw = nw
+            self._views = (self._c[:, :nw], self._d[:, :nw], self._m[:, :nw])
+        c, d, m = self._views
+        # Circle of each line from the table (yc rounded to dy / SUBCELLS).
+        y0, dy, nq, k0 = self.y0, self.dy, self.SUBCELLS, self._k0
+        s = (yc_up - y0) / dy
+        ic_up = math.floor(s)
+        q = int((s - ic_up) * nq + 0.5)
+        if q == nq:
+            ic_up += 1
+            q = 0
+        k = i0 - ic_up + k0
+        if 0 <= k and k + nw <= self._table.shape[1]:
+            np.add(self._table[q, k:k + nw], zc_up, out=c[0])
+        else:
+            self._circle_direct(c[0], i0, nw, yc_up, zc_up)
+        s = (yc_btm - y0) / dy
+        ic_btm = math.floor(s)
+        q = int((s - ic_btm) * nq + 0.5)
+        if q == nq:
+            ic_btm += 1
+            q = 0
+        k = i0 - ic_btm + k0
+        if 0 <= k and k + nw <= self._table.shape[1]:
+            np.add(self._table[q, k:k + nw], zc_btm, out=c[1])
+        else:
+            self._circle_direct(c[1], i0, nw, yc_btm, zc_btm)
+        ic_up -= i0
+        ic_btm -= i0
         hw = h[:, i0:i1]
-        d = self._d[:, :nw]
         np.subtract(hw, c, out=d)
         # Lowest circle point in contact: at the cells around the centre when the bottom
         # touches (the usual case); otherwise a full masked minimum.
@@ -195,26 +213,23 @@ class CircleCutter:
         fast = True
         for j, ic in ((0, ic_up), (1, ic_btm)):
             v = math.inf
-            for k in (ic, ic + 1):
-                if 0 <= k < nw and d.item(j, k) > -eps:
-                    ck = c.item(j, k)
-                    if ck < v:
-                        v = ck
+            if 0 <= ic < nw and d.item(j, ic) > -eps:
+                v = c.item(j, ic)
+            if 0 <= ic + 1 < nw and d.item(j, ic + 1) > -eps:
+                ck = c.item(j, ic + 1)
+                if ck < v:
+                    v = ck
             if v == math.inf:
                 fast = False
             cmin[j] = v
-        m = self._m[:, :nw]
         if not fast:
             np.greater(d, -eps, out=m)
             if not m.any():
                 return 0.0, 0.0, 0.0
             cmin = np.where(m, c, np.inf).min(axis=1).tolist()
-        # Highest surface in contact or next to it: d3 = max of d over i-1, i, i+1.
-        d3 = self._d3[:, :nw]
-        np.maximum(d[:, 1:], d[:, :-1], out=d3[:, 1:])
-        d3[:, 0] = d[:, 0]
-        np.maximum(d3[:, :-1], d[:, 1:], out=d3[:, :-1])
-        np.greater(d3, -eps, out=m)
+        # Highest surface in contact.
+        if fast:
+            np.greater(d, -eps, out=m)
         hm = np.where(m, hw, -np.inf).max(axis=1).tolist()
         np.maximum(d, 0.0, out=d)
         area = float(d.sum()) * self.dy
@@ -242,10 +257,7 @@ def cut_reference(h: np.ndarray, y: np.ndarray, r: float, yc_up: float, zc_up: f
         if not contact.any():
             out.append(0.0)
             continue
-        near = contact.copy()
-        near[1:] |= contact[:-1]
-        near[:-1] |= contact[1:]
-        out.append(max(0.0, h[j][near].max() - circ[contact].min()))
+        out.append(max(0.0, h[j][contact].max() - circ[contact].min()))
         cut = np.minimum(h[j], circ)
         area += float((h[j] - cut).sum()) * dy
         h[j] = cut

@@ -20,9 +20,12 @@ clip the height field (models/surface.py), and the force of the true engaged dep
 Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
 
 The height field is a discrete state group (``[h_up..., h_btm..., y_prev, has_prev,
-h_bound, copies of Fn, d_up, d_btm, feed]``), so every context has its own surface; :meth:`surface` returns a copy for plots.
-Measured (benchmarks/grinding_calibration.py): a discrete group was cheaper than abstract
-state holding a Python surface, whose per-tick clone is a Python deepcopy.
+h_bound, copies of Fn, d_up, d_btm, feed]``), so every context has its own surface;
+:meth:`surface` returns a copy for plots. A discrete group costs one C++ copy of the
+field per tick (about 1-3 µs for 4000 values, measured as the difference between a
+5.5 mm and a 20 mm field); abstract state holding a Python object would be cloned by a
+Python deepcopy per tick and was not chosen. Output groups are written only when their
+value changes (each state access is a ~1 µs binding call).
 """
 from __future__ import annotations
 
@@ -125,10 +128,15 @@ class GrindingProcess(LeafSystem):
         zb = g.z_wp0 + p
         yw = y_tool - g.y_wp0
         d_up, d_btm, area = self._cutter.cut(
-            field[:n2].reshape(2, self._n), yw + dy_up, z_tool + dz_up - zb,
+            field[:n2].reshape(2, -1), yw + dy_up, z_tool + dz_up - zb,
             yw + dy_btm, z_tool + dz_btm - zb, hbound)
         fn, ft = self._force.forces(0.5 * (d_up + d_btm), v, omega)
-        field[n2:] = (y_tool, 1.0, hbound, fn, d_up, d_btm, v)
+        field[n2] = y_tool
+        field[n2 + 1] = 1.0
+        field[n2 + 3] = fn
+        field[n2 + 4] = d_up
+        field[n2 + 5] = d_btm
+        field[n2 + 6] = v
         if fn != fn0:
             x = dstate.get_mutable_value(0)
             x[0] = fn
