@@ -100,8 +100,8 @@ def run_scenario(scenario: Scenario, out_dir, duration_s=None, progress=True) ->
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     plots.plot_forces(series, out / "forces.png", title=f"{scenario.name}: normal force")
     plots.plot_knob_piezo(series, out / "knob_piezo.png")
-    plots.plot_surface(cell.initial_surface.y, cell.initial_surface.heights(),
-                       surface_after.heights(), out / "surface.png")
+    plots.plot_surface(cell.initial_surface.y, cell.initial_surface.heights,
+                       surface_after.heights, out / "surface.png")
     return summary
 
 
@@ -112,9 +112,14 @@ def summarize(scenario, series, surface_before, surface_after, sim_time, wall_ti
     fn, ft = f_true[:, 0], f_true[:, 1]
     t_contact = first_contact_time(td, f_disp[:, 0])
     after = t_contact + SETTLE_S if math.isfinite(t_contact) else 0.0
-    ground = surface_after.heights() < surface_before.heights() - 1e-9
+    ground = surface_after.heights < surface_before.heights - 1e-9
     mask = ground[0] & ground[1]
-    fe = form_error_stats(surface_after, mask=mask) if mask.any() else None
+    y = surface_after.y
+    fe = None
+    if mask.any():  # statistics over the positions where both scan lines were ground
+        h = surface_after.heights
+        st = form_error_stats(h[0][mask], h[1][mask], y[mask])
+        fe = {k: v for k, v in st.in_um().items() if k in ("max", "mean", "var", "n")}
     summary = {
         "scenario": scenario.name,
         "sim_time_s": float(sim_time),

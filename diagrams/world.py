@@ -61,7 +61,7 @@ def make_surface(wp) -> TwoLineSurface:
 
 def add_burrs(surface: TwoLineSurface, burrs) -> TwoLineSurface:
     """Raise raised-cosine bumps (``height_um`` over ``width_mm``) on both scan lines."""
-    h = surface.heights().copy()
+    h = surface.heights.copy()
     y = surface.y
     for bur in burrs:
         x = (y - bur.y_mm * 1e-3) / (bur.width_mm * 1e-3)
@@ -77,7 +77,7 @@ def cell_models(scenario) -> CellModels:
     pr = scenario.process
     # tool bottom at z = 0 for hexapod z = 0; the highest surface point sits gap below it
     # with the piezo retracted (§6.2: "by default, the tool does not touch the workpiece")
-    z_wp0 = -pr.gap_um * 1e-6 - float(np.max(surface.heights()))
+    z_wp0 = -pr.gap_um * 1e-6 - float(np.max(surface.heights))
     geometry = GrindingGeometry(z_wp0=z_wp0, y_wp0=0.0)
     # the C-887 moves at the set velocity (VLS): the feed rate (§6.1.1)
     hexapod = HexapodModel(max_velocity=pr.feed_rate_mm_per_s * 1e-3)
