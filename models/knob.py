@@ -89,9 +89,9 @@ class KnobModel:
 
 
 def quantize_angle(model: KnobModel, angle):
-    """Encoder reading (rad): the angle rounded to whole counts."""
+    """Encoder reading (rad): the angle rounded to the nearest whole count (halves up)."""
     q = model.angle_resolution
-    return np.round(np.asarray(angle, dtype=float) / q) * q
+    return np.floor(np.asarray(angle, dtype=float) / q + 0.5) * q
 
 
 def saturate_motor_torque(model: KnobModel, torque):

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Sine
 
 from models import knob as kn
 from models import piezo as pz
-from systems.knob import Knob, make_force_feedback, make_knob_to_piezo
+from systems.knob import Knob, PythonKnob, make_force_feedback, make_knob_to_piezo
 
 M = kn.KnobModel()
 
@@ -61,8 +61,9 @@ def test_force_feedback_gain_and_limit():
     assert kn.felt_force(M, 0.625) == pytest.approx(25.0)  # 2.5 x Fn, larger than Fn (§6.2)
 
 
-def test_port_contract():
-    k = Knob(M)
+@pytest.mark.parametrize("cls", [Knob, PythonKnob])
+def test_port_contract(cls):
+    k = cls(M)
     assert [k.get_input_port(i).get_name() for i in range(2)] == ["hand_torque", "motor_torque_command"]
     outs = [k.get_output_port(i).get_name() for i in range(k.num_output_ports())]
     assert outs == ["angle_measured", "torque_measured", "motor_torque", "state"]
@@ -78,12 +79,36 @@ def test_one_step_torque_limit_and_sensor():
     c = k.CreateDefaultContext()
     k.GetInputPort("hand_torque").FixValue(c, [0.3])
     k.GetInputPort("motor_torque_command").FixValue(c, [5.0])  # beyond the 1 N·m limit
-    nxt = k.EvalUniquePeriodicDiscreteUpdate(c)
-    assert nxt.get_vector(3).GetAtIndex(0) == 1.0   # applied motor torque, limited
-    assert nxt.get_vector(2).GetAtIndex(0) == 0.3   # torque sensor reads the hand
+    # the diagram's only discrete state: [θ, ω, τ_hand latched, τ_motor latched]
+    x = k.EvalUniquePeriodicDiscreteUpdate(c).get_vector(0).CopyToVector()
+    assert x[3] == 1.0   # applied motor torque, limited
+    assert x[2] == 0.3   # torque sensor reads the hand
     Ad, Bd = kn.discrete_dynamics(M)
-    np.testing.assert_allclose(nxt.get_vector(0).CopyToVector(), (Bd * (0.3 - 1.0)).ravel(), rtol=1e-12)
+    np.testing.assert_allclose(x[:2], (Bd * (0.3 - 1.0)).ravel(), rtol=1e-12)
+    c.SetDiscreteState(x)
+    assert k.GetOutputPort("motor_torque").Eval(c)[0] == 1.0
+    assert k.GetOutputPort("torque_measured").Eval(c)[0] == 0.3
+    assert k.GetOutputPort("angle_measured").Eval(c)[0] == pytest.approx(kn.quantize_angle(M, x[0]), abs=1e-18)
     assert kn.saturate_motor_torque(M, -3.0) == -1.0
+
+
+def test_cpp_knob_matches_python_reference():
+    # Independent implementations of eq. (1): C++ primitives vs the Python LeafSystem.
+    logs = []
+    for cls in (Knob, PythonKnob):
+        b = DiagramBuilder()
+        k = b.AddSystem(cls(M))
+        hand = b.AddSystem(Sine(0.05, 7.0, 0.3, 1))     # N·m, rad/s, rad
+        motor = b.AddSystem(Sine(1.5, 3.0, 0.0, 1))     # crosses the ±1 N·m limit
+        b.Connect(hand.get_output_port(0), k.GetInputPort("hand_torque"))
+        b.Connect(motor.get_output_port(0), k.GetInputPort("motor_torque_command"))
+        ls = {n: LogVectorOutput(k.GetOutputPort(n), b, 1e-3) for n in ("angle_measured", "torque_measured", "motor_torque", "state")}
+        sim = Simulator(b.Build())
+        sim.AdvanceTo(2.0)
+        logs.append({n: l.FindLog(sim.get_context()).data() for n, l in ls.items()})
+    for n in logs[0]:
+        np.testing.assert_allclose(logs[0][n], logs[1][n], rtol=0, atol=1e-12, err_msg=n)
+    assert np.max(logs[0]["motor_torque"]) == 1.0  # the limit was exercised
 
 
 def _run_constant(hand, motor, t_end):
@@ -127,5 +152,5 @@ def test_encoder_quantization_step():
 def test_knob_cost_per_step():
     _, _, _, wall = _run_constant(0.0, 0.0, 2.0)
     us = wall / 2000 * 1e6
-    print(f"Knob + 2 log sinks: {us:.1f} us/step")
-    assert us < 150.0  # generous bound for a shared 2-core VM; measured ~20-30 µs
+    print(f"Knob + 2 sources + 2 log sinks: {us:.1f} us/step")
+    assert us < 100.0  # generous bound for a shared 2-core VM; measured ~6-10 µs
