@@ -51,8 +51,9 @@ class Hexapod(LeafSystem):
         self._pose = self.DeclareDiscreteState(BasicVector(q0))
         self._legs = self.DeclareDiscreteState(BasicVector(legs0))
         self._status = self.DeclareDiscreteState(1)
-        # internal: [accepted target (6), last command seen (6)]
-        self._memory = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, q0])))
+        # internal: [accepted target (6), last command seen (6), copy of status (1)]; the
+        # copy saves reading the status group every tick
+        self._memory = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, q0, [0.0]])))
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareStateOutputPort("pose_measured", self._pose)
         self.DeclareStateOutputPort("leg_lengths", self._legs)
@@ -61,9 +62,9 @@ class Hexapod(LeafSystem):
     def _update(self, context, discrete_state):
         cmd = self._u.Eval(context)
         memory = context.get_discrete_state(self._memory).get_value()
-        status = context.get_discrete_state(self._status).GetAtIndex(0)
+        status = memory[12]
         target = memory[:6]
-        changed = not np.array_equal(cmd, memory[6:])
+        changed = not np.array_equal(cmd, memory[6:12])
         if not changed and status == STATUS_ON_TARGET:
             return  # holding: nothing to update (the discrete state is pre-filled)
         if changed:  # validate only a changed command
@@ -74,7 +75,6 @@ class Hexapod(LeafSystem):
             except ValueError as e:
                 refused = True
                 _log.warning("hexapod command refused: %s", e)
-            discrete_state.get_mutable_vector(self._memory).SetFromVector(np.concatenate([target, cmd]))
         else:
             refused = status == STATUS_REFUSED
         pose = context.get_discrete_state(self._pose).get_value()
@@ -96,5 +96,8 @@ class Hexapod(LeafSystem):
             discrete_state.get_mutable_vector(self._pose).SetFromVector(new_pose)
             discrete_state.get_mutable_vector(self._legs).SetFromVector(self._ik(new_pose))
             new_status = STATUS_REFUSED if refused else (STATUS_ON_TARGET if arrived else STATUS_MOVING)
+        if changed or new_status != status:
+            discrete_state.get_mutable_vector(self._memory).SetFromVector(
+                np.concatenate([target, cmd, [float(new_status)]]))
         if new_status != status:
             discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(new_status))
