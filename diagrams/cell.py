@@ -66,7 +66,9 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     hexapod = b.AddNamedSystem("hexapod", Hexapod(m.hexapod, dt, initial_pose=m.initial_pose))
     spindle = b.AddNamedSystem("spindle", make_spindle(m.spindle, dt, initial_speed=m.spindle_speed))
     piezo = b.AddNamedSystem("piezo", make_piezo(m.piezo, dt))
-    grinding = b.AddNamedSystem("grinding", GrindingProcess(m.force, m.surface, m.geometry, dt))
+    # the piezo moves the workpiece by F/k within the tick: balanced implicitly there
+    grinding = b.AddNamedSystem("grinding", GrindingProcess(
+        m.force, m.surface, m.geometry, dt, support_compliance=1.0 / m.piezo.stiffness))
     tool = b.AddNamedSystem("tool", ToolCompliance(m.tool, dt))
     ft_sensor = b.AddNamedSystem("ft_sensor", FtSensor(m.ft_sensor, dt, seed=scenario.sensor.seed))
     knob = b.AddNamedSystem("knob", Knob(m.knob, dt))

@@ -26,7 +26,19 @@ forward-Euler integral). assumption: the sampling lag (0.5 ms) is small at the
 Measured with the defaults (time_step 1 ms, unsaturated, see ``bandwidth_hz`` and
 ``rise_time``): -3 dB bandwidth ≈ 21.6 Hz, 10-90 % rise time ≈ 16.1 ms, no overshoot.
 
-Coupling to the grinding force: in the cell the force is computed from the position of
+Force path (``force_response``): by default ``"quasi_static"``: the external force
+displaces the workpiece through the actuator's stiffness alone, ``x = x_V + F_ext/k``,
+where ``x_V`` is the mass-spring response to the amplifier voltage (the 300 Hz mode stays
+in the command path). The grinding force is a steep, one-sided function of the position
+(about 0.12 N/µm at contact onset, models/grinding_force.py); fed back explicitly at 1 kHz
+into the 28 g mode it made the contact chatter (the tool loses and regains contact every
+few ticks, measured in the full cell) although the bilateral linear analysis below is
+stable. The mode at 300 Hz is not resolved by a 1 kHz explicit coupling anyway, so the
+force path is reduced to its static part (singular perturbation of the fast mode), which
+the grinding system then balances implicitly (systems/grinding.py, support_compliance
+= 1/k). ``"dynamic"`` keeps the force in the mass-spring equation.
+
+Coupling to the grinding force (``"dynamic"``): the force is computed from the position of
 an earlier tick, so the contact acts as a *delayed* spring on the 300 Hz mode, which
 injects negative damping ``k_c·sin(ωT)/ω``. ``contact_spectral_radius`` checks a
 contact stiffness and delay; with the default damping (ζ = 0.3) one or two ticks of
@@ -71,6 +83,8 @@ class PiezoModel:
         anti_windup: 1/s, back-calculation gain. assumption: 200 1/s (unwinds in ~5 ms).
         sensor_noise_std: m, strain-gauge noise (1 sigma). assumption: the thesis's
             "about 7 nm resolution closed loop" read as 2 sigma = 7 nm.
+        force_response: ``"quasi_static"`` (default) or ``"dynamic"``: how the external
+            force moves the workpiece (module docstring).
     """
 
     stroke: float = 1e-3
@@ -87,8 +101,12 @@ class PiezoModel:
     ki: float = 2 * np.pi * 20.0 / (1.1e-3 / 120.0)
     anti_windup: float = 200.0
     sensor_noise_std: float = 3.5e-9
+    force_response: str = "quasi_static"
 
     def __post_init__(self):
+        if self.force_response not in ("quasi_static", "dynamic"):
+            raise ValueError("PiezoModel.force_response must be 'quasi_static' or 'dynamic', "
+                             f"got {self.force_response!r}")
         for name in ("stroke", "setpoint_per_volt", "open_loop_travel", "stiffness",
                      "resonance_hz", "damping_ratio", "ki"):
             v = getattr(self, name)
@@ -192,7 +210,22 @@ def servo_discrete(model: PiezoModel, time_step: float = 1e-3):
     B[3, 1] = model.sensor_noise_std
     C = np.array([[1.0, 0, 0, 0], [1.0, 0, 0, 1.0], [-kp, 0, 1.0, -kp]])
     D = np.zeros((3, 4))
+    if model.force_response == "quasi_static":
+        # the force acts only through x = x_V + F/k: not in the plant, but in y_m, hence
+        # in the integrator's input; the outputs get G·F (force_feedthrough)
+        g_f = 1.0 / model.stiffness
+        B[:2, 3] = 0.0
+        B[2, 3] = -ts * ki * g_f + ts * kaw * kp * g_f
     return A, B, C, D
+
+
+def force_feedthrough(model: PiezoModel) -> np.ndarray:
+    """Column G (3,) added to ``servo_discrete``'s outputs [x, y_m, V_u] per newton of
+    external force (quasi-static path; zero for ``"dynamic"``)."""
+    if model.force_response != "quasi_static":
+        return np.zeros(3)
+    g_f = 1.0 / model.stiffness
+    return np.array([g_f, g_f, -model.kp * g_f])
 
 
 def closed_loop_discrete(model: PiezoModel, time_step: float = 1e-3):
@@ -201,11 +234,14 @@ def closed_loop_discrete(model: PiezoModel, time_step: float = 1e-3):
     Inputs [u (V), F_ext (N)], outputs [x (m), V (V)]; states as ``servo_discrete``.
     """
     A, B, C, _ = servo_discrete(model, time_step)
-    # Close V = V_u = C[2] @ state.
+    G = force_feedthrough(model)
+    # Close V = V_u = C[2] @ state + G[2]·F.
     Acl = A + np.outer(B[:, 2], C[2])
-    Bcl = B[:, [0, 3]]
+    Bcl = B[:, [0, 3]].copy()
+    Bcl[:, 1] += B[:, 2] * G[2]
     Ccl = C[[0, 2]]
-    return Acl, Bcl, Ccl, np.zeros((2, 2))
+    Dcl = np.array([[0.0, G[0]], [0.0, G[2]]])
+    return Acl, Bcl, Ccl, Dcl
 
 
 def contact_spectral_radius(model: PiezoModel, contact_stiffness: float, delay_steps: int = 1,
@@ -214,11 +250,12 @@ def contact_spectral_radius(model: PiezoModel, contact_stiffness: float, delay_s
     ``F_ext[n] = -k_c·x[n - delay_steps]`` (N/m, >= 1 tick); < 1 means stable."""
     if int(delay_steps) != delay_steps or delay_steps < 1:
         raise ValueError(f"delay_steps must be an integer >= 1, got {delay_steps!r}")
-    A, B, C, _ = closed_loop_discrete(model, time_step)
+    A, B, C, D = closed_loop_discrete(model, time_step)
     n, d = A.shape[0], int(delay_steps)
     Aa = np.zeros((n + d, n + d))
     Aa[:n, :n] = A
     Aa[n, :n] = C[0]                      # first delay state latches x
+    Aa[n, n + d - 1] += -contact_stiffness * D[0, 1]  # quasi-static path: x has F/k in it
     for k in range(1, d):
         Aa[n + k, n + k - 1] = 1.0
     Aa[:n, n + d - 1] += -contact_stiffness * B[:, 1]

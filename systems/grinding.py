@@ -1,6 +1,7 @@
 """Drake system of the grinding process: removal, depth of cut and force (thesis §6-8).
 
-``GrindingProcess(force_model=None, surface=None, geometry=None, time_step=1e-3)``
+``GrindingProcess(force_model=None, surface=None, geometry=None, time_step=1e-3,
+support_compliance=0.0)``
     input  ``tool_position``      (2: y_tool, z_tool of the undeflected tool bottom in W; m)
     input  ``workpiece_position`` (1: piezo position p; m)
     input  ``tool_deflection``    (4: dz_up, dz_btm, dy_up, dy_btm; m)
@@ -18,6 +19,17 @@ at ``(y_tool + dy_j, z_tool + dz_j)``; workpiece surface at ``z_wp0 + p + h_j(y 
 clip the height field (models/surface.py), and the force of the true engaged depth
 (mean of the two lines), feed and spindle speed (models/grinding_force.py) is latched.
 Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
+
+``support_compliance`` c (m/N) is the quasi-static compliance of the workpiece support
+along Z (the piezo's 1/k, models/piezo.py), which the piezo applies to
+``workpiece_position`` with the force latched at the previous tick, Fn0. An explicit
+1 kHz coupling of that compliance with the steep force law (about 0.12 N/µm at contact
+onset against the piezo's 0.1 N/µm) chatters at the sampling rate: contact is lost and
+regained every few ticks. So the update solves this tick's balance implicitly: with the
+mean depth predicted from the last tick's contact, d(p) = d0 + (p - p0), it finds Fn with
+Fn = F(d(p_in - (Fn - Fn0)·c)) (a monotone scalar equation, safeguarded Newton), cuts at
+that position and latches the force of the depth actually cut there. Only the first tick
+of a contact is explicit (no contact to predict from). c = 0 gives the explicit update.
 
 The height field is a discrete state group (``[h_up..., h_btm..., y_prev, has_prev,
 h_bound, copies of Fn, d_up, d_btm, feed]``), so every context has its own surface;
@@ -43,7 +55,8 @@ class GrindingProcess(LeafSystem):
 
     def __init__(self, force_model: gf.GrindingForceModel | None = None,
                  surface: TwoLineSurface | None = None,
-                 geometry: GrindingGeometry | None = None, time_step: float = 1e-3):
+                 geometry: GrindingGeometry | None = None, time_step: float = 1e-3,
+                 support_compliance: float = 0.0):
         super().__init__()
         force_model = gf.DEFAULT_MODEL if force_model is None else force_model
         surface = TwoLineSurface.sinusoidal() if surface is None else surface
@@ -56,6 +69,9 @@ class GrindingProcess(LeafSystem):
             raise ValueError(f"geometry must be a GrindingGeometry, got {type(geometry).__name__}")
         if not (math.isfinite(time_step) and time_step > 0):
             raise ValueError(f"time_step must be > 0 s, got {time_step!r}")
+        if not (math.isfinite(support_compliance) and support_compliance >= 0):
+            raise ValueError(f"support_compliance must be >= 0 m/N, got {support_compliance!r}")
+        self._c_support = float(support_compliance)
         self._force = force_model
         self._geometry = geometry
         self._dt = float(time_step)
@@ -110,8 +126,36 @@ class GrindingProcess(LeafSystem):
 
     @staticmethod
     def _tail(surface: TwoLineSurface) -> list:
-        # y_prev, has_prev, height bound, last Fn, d_up, d_btm, feed (copies of the outputs)
-        return [0.0, 0.0, surface.height_bound(), 0.0, 0.0, 0.0, 0.0]
+        # y_prev, has_prev, height bound, last Fn, d_up, d_btm, feed (copies of the outputs),
+        # piezo position of the last cut
+        return [0.0, 0.0, surface.height_bound(), 0.0, 0.0, 0.0, 0.0, 0.0]
+
+    def _balance(self, p_in, p0, d0, fn0, v, omega, c):
+        """Workpiece position p with Fn = F(d0 + p - p0), p = p_in - (Fn - Fn0)·c."""
+        force = self._force.forces
+        base = d0 + p_in + fn0 * c - p0  # predicted depth at Fn = 0
+
+        def g(fn):
+            d = base - fn * c
+            return fn - (force(d, v, omega)[0] if d > 0.0 else 0.0)
+
+        lo, hi = 0.0, (force(base, v, omega)[0] if base > 0.0 else 0.0)
+        if hi <= 0.0:
+            return p_in + fn0 * c
+        fn = min(max(fn0, lo), hi)
+        for _ in range(30):  # g is increasing: keep a bracket, try a secant/Newton step
+            gv = g(fn)
+            if gv > 0.0:
+                hi = fn
+            else:
+                lo = fn
+            if hi - lo < 1e-9 or abs(gv) < 1e-9:
+                break
+            h = 1e-6 * (1.0 + fn)
+            slope = (g(fn + h) - gv) / h
+            nxt = fn - gv / slope if slope > 0.0 else 0.5 * (lo + hi)
+            fn = nxt if lo < nxt < hi else 0.5 * (lo + hi)
+        return p_in - (fn - fn0) * c
 
     def _update(self, context, dstate):
         y_tool, z_tool = self._u_tool.Eval(context).tolist()
@@ -122,8 +166,11 @@ class GrindingProcess(LeafSystem):
         field = dstate.get_mutable_value(4)
         # Tail: memory of the feed and copies of the outputs, so that unchanged output
         # groups need no write (each state access is a ~1 µs binding call).
-        y_prev, has_prev, hbound, fn0, d_up0, d_btm0, v0 = field[n2:].tolist()
+        y_prev, has_prev, hbound, fn0, d_up0, d_btm0, v0, p0 = field[n2:].tolist()
         v = (y_tool - y_prev) / self._dt if has_prev else 0.0
+        c = self._c_support
+        if c > 0.0 and (d_up0 > 0.0 or d_btm0 > 0.0):
+            p = self._balance(p, p0, 0.5 * (d_up0 + d_btm0), fn0, v, omega, c)
         g = self._geometry
         zb = g.z_wp0 + p
         yw = y_tool - g.y_wp0
@@ -137,6 +184,7 @@ class GrindingProcess(LeafSystem):
         field[n2 + 4] = d_up
         field[n2 + 5] = d_btm
         field[n2 + 6] = v
+        field[n2 + 7] = p
         if fn != fn0:
             x = dstate.get_mutable_value(0)
             x[0] = fn

@@ -9,9 +9,11 @@
 
 Inside: Saturation (E-610 input range) -> Multiplexer -> discrete LinearSystem
 (``models.piezo.servo_discrete``: PI loop + ZOH plant, D = 0) -> Demultiplexer; the
-amplifier demand goes through a Saturation (-20..120 V) back into the LinearSystem. No
-output has direct feedthrough from any input (the grinding force closes a loop through
-``position``).
+amplifier demand goes through a Saturation (-20..120 V) back into the LinearSystem. With
+the default quasi-static force path (models/piezo.py) ``external_force`` reaches the
+outputs through a MatrixGain (x = x_V + F/k); the command never feeds through, and the
+grinding force that closes the loop through ``position`` is a state output, so the loop
+has no algebraic cycle.
 
 Sensor noise comes from a ``RandomSource``. Its samples are reproducible once the
 context is seeded: ``diagram.SetRandomContext(context, RandomGenerator(seed))``
@@ -22,8 +24,9 @@ from __future__ import annotations
 
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, LinearSystem,
-                                        Multiplexer, RandomSource, Saturation)
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplexer, LinearSystem,
+                                        MatrixGain, Multiplexer, PassThrough, RandomSource,
+                                        Saturation)
 
 from models import piezo as pz
 
@@ -49,11 +52,22 @@ def make_piezo(model: pz.PiezoModel, time_step: float = 1e-3):
     b.Connect(noise.get_output_port(0), mux.get_input_port(1))
     b.Connect(amp.get_output_port(), mux.get_input_port(2))
     b.Connect(mux.get_output_port(0), servo.get_input_port())
-    b.Connect(servo.get_output_port(), demux.get_input_port(0))
+    force_in = b.AddNamedSystem("external_force", PassThrough(1))
+    b.Connect(force_in.get_output_port(), mux.get_input_port(3))
+    if model.force_response == "quasi_static":
+        # x = x_V + F/k reaches the outputs directly (models/piezo.py, force_feedthrough)
+        gain = b.AddNamedSystem("force_compliance", MatrixGain(pz.force_feedthrough(model)[:, None]))
+        total = b.AddNamedSystem("servo_sum", Adder(2, 3))
+        b.Connect(force_in.get_output_port(), gain.get_input_port())
+        b.Connect(servo.get_output_port(), total.get_input_port(0))
+        b.Connect(gain.get_output_port(), total.get_input_port(1))
+        b.Connect(total.get_output_port(), demux.get_input_port(0))
+    else:
+        b.Connect(servo.get_output_port(), demux.get_input_port(0))
     b.Connect(demux.get_output_port(2), amp.get_input_port())
 
     b.ExportInput(cmd_limit.get_input_port(), "command_voltage")
-    b.ExportInput(mux.get_input_port(3), "external_force")
+    b.ExportInput(force_in.get_input_port(), "external_force")
     b.ExportOutput(demux.get_output_port(1), "position_measured")
     b.ExportOutput(demux.get_output_port(0), "position")
     b.ExportOutput(amp.get_output_port(), "amplifier_voltage")

@@ -113,8 +113,15 @@ def test_port_contract():
     d.GetInputPort("external_force").FixValue(c, [-10.0])
     for n in outs:
         assert d.GetOutputPort(n).Eval(c).shape == (1,)
-    # No output depends directly on an input (the grinding force feeds back via position).
-    assert not d.HasAnyDirectFeedthrough()
+    # The command never feeds through (the servo is strictly proper in it); the external
+    # force reaches the outputs only on the quasi-static path (x = x_V + F/k), which is
+    # safe because the grinding force feeding it is a state output.
+    for j in range(d.num_output_ports()):
+        assert not d.HasDirectFeedthrough(0, j)
+        assert d.HasDirectFeedthrough(1, j)
+    assert not make_piezo(pz.PiezoModel(force_response="dynamic")).HasAnyDirectFeedthrough()
+    with pytest.raises(ValueError, match="force_response"):
+        pz.PiezoModel(force_response="springy")
 
 
 def test_step_follows_within_bandwidth():
@@ -152,7 +159,24 @@ def test_saturates_at_stroke_and_unwinds():
     assert out["position"][-1] == pytest.approx(0.5e-3, abs=1e-8)
 
 
+def test_external_force_quasi_static_push_back():
+    sim, d, _, set_f, data = _rig(QUIET, 5.0)
+    sim.AdvanceTo(0.3)
+    set_f(-10.0)
+    sim.AdvanceTo(0.8)
+    out = data()
+    after = out["t"] > 0.3
+    push = 0.5e-3 - np.min(out["position"][after])
+    # quasi-static path: the push-back is F/k = 100 µm at once, with no resonant overshoot
+    # (the dynamic path peaks near 1.24 F/k); the proportional action (kp·g = 0.1) takes
+    # back up to kp·g/(1 + kp·g) = 9 % of it before the peak, then the integral the rest
+    f_over_k = 10.0 / QUIET.stiffness
+    assert 0.9 * f_over_k / (1 + 0.1) <= push <= f_over_k
+    assert out["position"][-1] == pytest.approx(0.5e-3, abs=1e-9)
+
+
 def test_external_force_push_back_and_integral_rejection():
+    QUIET = pz.PiezoModel(sensor_noise_std=0.0, force_response="dynamic")
     sim, d, _, set_f, data = _rig(QUIET, 5.0)
     sim.AdvanceTo(0.3)
     set_f(-10.0)  # Fn = 10 N pushes the workpiece back (F_ext = -Fn)
@@ -189,9 +213,16 @@ def test_contact_spring_stability():
     # Delayed contact spring on the 300 Hz mode (models/piezo.py docstring): the default
     # damping is stable for 1-2 ticks up to 55 N/mm (Table 8.3's steepest force slope,
     # 8.3 N over 150 µm), a lightly damped (ζ = 0.1) actuator is not at 27 N/mm.
+    dyn = pz.PiezoModel(force_response="dynamic")
     for k_c in (27e3, 55e3):
         for d in (1, 2):
-            assert pz.contact_spectral_radius(M, k_c, d) < 1.0
-    assert pz.contact_spectral_radius(pz.PiezoModel(damping_ratio=0.1), 27e3, 1) > 1.0
+            assert pz.contact_spectral_radius(dyn, k_c, d) < 1.0
+            assert pz.contact_spectral_radius(M, k_c, d) < 1.0  # quasi-static path too
+    assert pz.contact_spectral_radius(pz.PiezoModel(damping_ratio=0.1, force_response="dynamic"),
+                                      27e3, 1) > 1.0
+    # An explicit quasi-static spring iterates x <- -k_c/k x: unstable once k_c > k, as at
+    # the grinding law's contact onset (0.12 N/µm > 0.1 N/µm), hence the implicit balance
+    # in systems/grinding.py
+    assert pz.contact_spectral_radius(M, 1.2 * M.stiffness, 1) > 1.0
     with pytest.raises(ValueError, match="delay_steps"):
         pz.contact_spectral_radius(M, 27e3, 0)
