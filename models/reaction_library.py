@@ -304,13 +304,14 @@ def synthetic_record(disturbances: Sequence[float], *, natural_frequency=15.0,
     """A constructed record of a participant holding ``target`` N against burrs
     (tests and examples; not a thesis data set).
 
-    Each disturbance d_i (N) is a burr that raises the surface by d_i / k_contact over
-    ``rise_time`` (raised cosine) at lead_in + i * gap (s); ``reaction_delay`` (s) after
-    the burr's peak the "participant" brings Fn back as a
+    The contact starts at piezo position ``surface`` (m): Fn = k_contact (p - surface).
+    Each disturbance d_i (N) is a burr (d_i > 0) or a hollow that moves ``surface`` by
+    -d_i / k_contact over ``rise_time`` (raised cosine) from lead_in + i * gap (s), so
+    that Fn changes by d_i at a held piezo position; ``reaction_delay`` (s) after the
+    burr's peak the "participant" brings Fn back as a
     second-order step response (natural_frequency rad/s, scalar or one per disturbance;
-    damping ``damping``, < 1 so that Fn crosses the target as §6.3 requires).  The piezo
-    holds Fn = k_contact (p - surface): p = surface + Fn / k_contact (m, above
-    ``surface0``).  Seeded Gaussian noise: ``noise_std`` N on Fn, ``piezo_noise_std`` m
+    damping ``damping``, < 1 so that Fn crosses the target as §6.3 requires) by moving
+    the piezo: p = surface + Fn / k_contact (m).  Seeded Gaussian noise: ``noise_std`` N on Fn, ``piezo_noise_std`` m
     on p.  Returns (t (N,) s, Fn (N,) N, p (N,) m).
 
     Defaults (assumption): the burr's force rises over 0.2 s, about a human reaction
@@ -330,7 +331,7 @@ def synthetic_record(disturbances: Sequence[float], *, natural_frequency=15.0,
     for i, (di, w) in enumerate(zip(d, wn)):
         tr = t - (lead_in + i * gap)
         ramp = np.clip(tr / rise_time, 0.0, 1.0)
-        surface += di / k_contact * 0.5 * (1 - np.cos(np.pi * ramp))
+        surface -= di / k_contact * 0.5 * (1 - np.cos(np.pi * ramp))
         rising = (tr >= 0) & (tr < rise_time + reaction_delay)
         F[rising] += di * 0.5 * (1 - np.cos(np.pi * ramp[rising]))
         ts = tr - rise_time - reaction_delay

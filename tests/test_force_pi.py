@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (Adder, Gain, LinearSystem, LogVectorOutput,
                                         Saturation, TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial

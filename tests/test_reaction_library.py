@@ -7,7 +7,7 @@ import pytest
 
 from models.dmp_database import DMPDatabase
 from models.dmp_force import LocalForceDMP
-from models.reaction_library import (Demonstration, FittedReaction, LibraryEntry,
+from models.reaction_library import (Demonstration, LibraryEntry,
                                      ReactionLibrary, learn_into_database, learn_reactions,
                                      synthetic_record)
 
