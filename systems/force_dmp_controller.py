@@ -24,7 +24,10 @@ Modes (the §6.3 segmentation rule run on line, each tick of ``time_step``):
 * **1 waiting** - track the running extremum of Fn.  The reaction starts at the first
   extremum after leaving the band (§6.3): once Fn has come back from it by
   ``hysteresis``, or after ``max_wait`` s (a step disturbance against a held set point
-  has no extremum: nothing moves until the controller does).  Fn back inside the band
+  has no extremum: nothing moves until the controller does; default 0.03 s,
+  assumption: a few piezo/contact time constants (~8 ms at 20 Hz) for a ramp-like burr
+  to show its peak, and short against the 0.15-0.35 s human reaction delay of field
+  notes §4, which the controller has no reason to copy).  Fn back inside the band
   first -> 0 (the excursion cleared by itself).  At the start the disturbance is the
   signed peak deviation (extremum - target), the reaction is
   ``library.best_index(disturbance, mirror)`` (the database's §6.3 rule: the fastest
@@ -56,7 +59,9 @@ linear eq. 6.6-6.7; every reaction segment starts at its extremum, so it is), so
 reaction's unit response is rolled out once, on first use, and a tick costs a scaled
 table look-up; other scale modes are rolled out per reaction (LRU cache, 64).  Both
 caches are pure functions of the library, so contexts stay independent.  Measured
-~20 µs per tick (tests/test_force_dmp_controller.py).
+(tests/test_force_dmp_controller.py::test_cost_per_step, best of 3, 2-core VM under
+load): 8-14 µs per tick idle, 14-19 µs executing; the §6.3 look-up (~10 µs) and the
+first rollout of a reaction (~1 ms, once) come on top at a reaction start.
 """
 from __future__ import annotations
 
