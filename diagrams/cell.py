@@ -66,10 +66,13 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     hexapod = b.AddNamedSystem("hexapod", Hexapod(m.hexapod, dt, initial_pose=m.initial_pose))
     spindle = b.AddNamedSystem("spindle", make_spindle(m.spindle, dt, initial_speed=m.spindle_speed))
     piezo = b.AddNamedSystem("piezo", make_piezo(m.piezo, dt))
-    # the piezo moves the workpiece by F/k within the tick: balanced implicitly there
+    # the stiff contact (piezo compliance, tool compliance, contact stiffness) is balanced
+    # implicitly inside the grinding step (systems/grinding.py); the tool then reports the
+    # deflection of that balanced force (tau = 0)
     grinding = b.AddNamedSystem("grinding", GrindingProcess(
-        m.force, m.surface, m.geometry, dt, support_compliance=1.0 / m.piezo.stiffness))
-    tool = b.AddNamedSystem("tool", ToolCompliance(m.tool, dt))
+        m.force, m.surface, m.geometry, dt, support_compliance=1.0 / m.piezo.stiffness,
+        contact_stiffness=m.contact_stiffness, tool_model=m.tool))
+    tool = b.AddNamedSystem("tool", ToolCompliance(m.tool, dt, tau=0.0))
     ft_sensor = b.AddNamedSystem("ft_sensor", FtSensor(m.ft_sensor, dt, seed=scenario.sensor.seed))
     knob = b.AddNamedSystem("knob", Knob(m.knob, dt))
     human = b.AddNamedSystem("human", make_human_operator(m.participant, dt))

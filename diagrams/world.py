@@ -42,6 +42,15 @@ class CellModels:
     spindle_speed: float  # rad/s
     feed_rate: float  # m/s
     end_y: float  # W y where the feed move ends (m)
+    # N/m, elastic stiffness of the tool-side structural loop not modelled elsewhere
+    # (hexapod legs and joints, spindle bearings and holder, F/T sensor, contact zone).
+    # assumption: 0.1 N/µm, the order of the piezo's own stiffness. It carries the force
+    # as an elastic interference (100 µm at 10 N) that a retracting workpiece unloads
+    # first; a much stiffer loop (2 N/µm) makes the unloading 40x steeper than the cutting
+    # law (0.045 N/µm near 10 N), and no participant model then holds the band, while
+    # the thesis's participants did (§6.3). Measured: teleop_sine in band 65 % at
+    # 0.1 N/µm, 3 % at 0.2 N/µm, 61 % at 0.05 N/µm.
+    contact_stiffness: float = 1e5
 
 
 def make_surface(wp) -> TwoLineSurface:

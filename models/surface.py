@@ -145,8 +145,12 @@ class CircleCutter:
         out[:] = zc + self.r - np.sqrt(np.maximum(self.r * self.r - u * u, 0.0))
 
     def cut(self, h: np.ndarray, yc_up: float, zc_up: float, yc_btm: float, zc_btm: float,
-            hmax: float) -> tuple[float, float, float]:
+            hmax: float, probe: bool = False) -> tuple[float, float, float]:
         """Clip ``h`` (2, n) in place; return (d_up, d_btm, removed area) in m, m, m².
+
+        ``probe=True`` computes the same depths and area but leaves ``h`` untouched, and
+        sets ``self.interference`` = [max(h - c) per line] (m; -inf when the tool is out of
+        reach): the grinding system probes a position before it balances the contact force.
 
         ``hmax`` must bound ``h`` from above (it only limits the window); ``yc_j``, ``zc_j``
         are the lowest point of the circle of line j. The area is summed over both lines.
@@ -155,6 +159,7 @@ class CircleCutter:
         eps = self.contact_band
         zlow = zc_up if zc_up < zc_btm else zc_btm
         reach = hmax + eps - zlow
+        self.interference = [-math.inf, -math.inf]
         if not reach > 0.0:  # tool above everything (also catches NaN)
             return 0.0, 0.0, 0.0
         # Only |y - yc| < w can come within eps of the surface: a smaller window, exact.
@@ -207,6 +212,8 @@ class CircleCutter:
         ic_btm -= i0
         hw = h[:, i0:i1]
         np.subtract(hw, c, out=d)
+        if probe:  # interference max(h - c) per line, for the grinding system's contact solve
+            self.interference = d.max(axis=1).tolist()
         # Lowest circle point in contact: at the cells around the centre when the bottom
         # touches (the usual case); otherwise a full masked minimum.
         cmin = [math.inf, math.inf]
@@ -233,7 +240,8 @@ class CircleCutter:
         hm = np.where(m, hw, -np.inf).max(axis=1).tolist()
         np.maximum(d, 0.0, out=d)
         area = float(d.sum()) * self.dy
-        np.minimum(hw, c, out=hw)
+        if not probe:
+            np.minimum(hw, c, out=hw)
         d_up = hm[0] - cmin[0]
         d_btm = hm[1] - cmin[1]
         return (d_up if d_up > 0.0 else 0.0), (d_btm if d_btm > 0.0 else 0.0), area

@@ -20,6 +20,16 @@ clip the height field (models/surface.py), and the force of the true engaged dep
 (mean of the two lines), feed and spindle speed (models/grinding_force.py) is latched.
 Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
 
+``force_lag`` τ_f (s, default 0 = none) lets the latched force build up towards the
+law's value as a first-order lag, ``Fn <- Fn + (1 - exp(-dt/τ_f))·(F(d) - Fn)``.
+assumption: the chip load of a small cBN burr reaches its steady value over several
+spindle revolutions (2 ms each at 30000 rpm) and through the contact zone's elasticity;
+τ_f = 10 ms is used in the cell. Numerically it is what keeps the 1 kHz contact stable:
+the engaged depth of a tool touching the walls of its own groove switches between 0
+and the wall height within the 8 µm contact band (models/surface.py), and an
+instantaneous force then chatters; the lagged force averages instead. Steady-state
+forces (and hence the Table 8.1/8.3 calibration) do not depend on τ_f.
+
 ``support_compliance`` c (m/N) is the quasi-static compliance of the workpiece support
 along Z (the piezo's 1/k, models/piezo.py), which the piezo applies to
 ``workpiece_position`` with the force latched at the previous tick, Fn0. An explicit
@@ -56,7 +66,8 @@ class GrindingProcess(LeafSystem):
     def __init__(self, force_model: gf.GrindingForceModel | None = None,
                  surface: TwoLineSurface | None = None,
                  geometry: GrindingGeometry | None = None, time_step: float = 1e-3,
-                 support_compliance: float = 0.0):
+                 support_compliance: float = 0.0, force_lag: float = 0.0,
+                 contact_stiffness: float = 0.0, tool_model=None):
         super().__init__()
         force_model = gf.DEFAULT_MODEL if force_model is None else force_model
         surface = TwoLineSurface.sinusoidal() if surface is None else surface
@@ -72,6 +83,17 @@ class GrindingProcess(LeafSystem):
         if not (math.isfinite(support_compliance) and support_compliance >= 0):
             raise ValueError(f"support_compliance must be >= 0 m/N, got {support_compliance!r}")
         self._c_support = float(support_compliance)
+        if not (math.isfinite(contact_stiffness) and contact_stiffness >= 0):
+            raise ValueError(f"contact_stiffness must be >= 0 N/m, got {contact_stiffness!r}")
+        if contact_stiffness > 0 and tool_model is None:
+            raise ValueError("the implicit contact (contact_stiffness > 0) needs the tool_model "
+                             "whose deflection ToolCompliance(tau=0) reports")
+        self._k_contact = float(contact_stiffness)
+        self._tool = tool_model
+        if not (math.isfinite(force_lag) and force_lag >= 0):
+            raise ValueError(f"force_lag must be >= 0 s, got {force_lag!r}")
+        # first-order build-up of the force towards the law's value (module docstring)
+        self._lag = 1.0 - math.exp(-time_step / force_lag) if force_lag > 0 else 1.0
         self._force = force_model
         self._geometry = geometry
         self._dt = float(time_step)
@@ -157,6 +179,100 @@ class GrindingProcess(LeafSystem):
             fn = nxt if lo < nxt < hi else 0.5 * (lo + hi)
         return p_in - (fn - fn0) * c
 
+    def _contact_update(self, dstate, field, n2, yw, z_tool, p_in, dz_up0, dz_btm0, dy_up, dy_btm,
+                        omega, v, y_tool, hbound, fn0, d_up0, d_btm0, v0):
+        """Implicit contact (module docstring): probe, solve Fn, cut with the elastic offset."""
+        g = self._geometry
+        h = field[:n2].reshape(2, -1)
+        zb = g.z_wp0 + p_in
+        # The tangential deflection (about 10 µm along -Y at 10 N) only shifts where along
+        # Y the surface is cut, negligibly; fed back explicitly it would pull the front of
+        # the tool off the wall every few ticks, so the contact geometry leaves it out.
+        dy_up = dy_btm = 0.0
+        D_up, D_btm, _ = self._cutter.cut(h, yw + dy_up, z_tool + dz_up0 - zb,
+                                          yw + dy_btm, z_tool + dz_btm0 - zb, hbound, probe=True)
+        i_up, i_btm = self._cutter.interference
+        # engaged wall height is at least the interference (shallow contact outside the band)
+        D_up = max(D_up, i_up)
+        D_btm = max(D_btm, i_btm)
+        c, kc, tool, force = self._c_support, self._k_contact, self._tool, self._force
+        ratio = force.ft_over_fn
+
+        def shifts(fn):  # approach of the workpiece to line j when the force becomes fn
+            dzu, dzb, _, _ = tool.deflection(fn, fn * ratio)
+            s0 = (fn0 - fn) * c
+            return s0 - (dzu - dz_up0), s0 - (dzb - dz_btm0)
+
+        def rhs(fn):  # force the contact carries at fn: min(cutting law, elastic cap)
+            su, sb = shifts(fn)
+            iu, ib = i_up + su, i_btm + sb
+            delta = 0.5 * ((iu if iu > 0.0 else 0.0) + (ib if ib > 0.0 else 0.0))
+            if delta <= 0.0:
+                return 0.0
+            du, db = D_up + su, D_btm + sb
+            dm = 0.5 * ((du if du > 0.0 else 0.0) + (db if db > 0.0 else 0.0))
+            fc = force.forces(dm, v, omega)[0]
+            fe = kc * delta
+            return fc if fc < fe else fe
+
+        hi = rhs(0.0)
+        fn = 0.0
+        if hi > 0.0:  # F - rhs(F) increases from -hi at 0 to >= 0 at hi: Illinois regula falsi
+            a, fa = 0.0, -hi
+            b = hi
+            fb = b - rhs(b)
+            side = 0
+            for _ in range(40):
+                if fb == 0.0 or b - a < 1e-7:
+                    break
+                x = (a * fb - b * fa) / (fb - fa)
+                fx = x - rhs(x)
+                if fx > 0.0:
+                    b, fb = x, fx
+                    if side == -1:
+                        fa *= 0.5
+                    side = -1
+                else:
+                    a, fa = x, fx
+                    if side == 1:
+                        fb *= 0.5
+                    side = 1
+                if abs(fx) < 1e-7:
+                    b = x
+                    break
+            fn = b if abs(fb) <= abs(fa) else a
+            fn = rhs(fn) if abs(fn - rhs(fn)) > 1e-6 else fn
+        su, sb = shifts(fn)
+        d_up = max(D_up + su, 0.0) if i_up + su > 0.0 else 0.0
+        d_btm = max(D_btm + sb, 0.0) if i_btm + sb > 0.0 else 0.0
+        # cut at the balanced position, leaving the elastic interference fn/kc in place
+        p = p_in + (fn0 - fn) * c
+        dzu, dzb, _, _ = tool.deflection(fn, fn * ratio)
+        zb = g.z_wp0 + p
+        e = fn / kc
+        _, _, area = self._cutter.cut(h, yw + dy_up, z_tool + dzu - zb + e,
+                                      yw + dy_btm, z_tool + dzb - zb + e, hbound)
+        ft = fn * ratio
+        field[n2] = y_tool
+        field[n2 + 1] = 1.0
+        field[n2 + 3] = fn
+        field[n2 + 4] = d_up
+        field[n2 + 5] = d_btm
+        field[n2 + 6] = v
+        field[n2 + 7] = p
+        if fn != fn0:
+            x = dstate.get_mutable_value(0)
+            x[0] = fn
+            x[1] = ft
+        if d_up != d_up0 or d_btm != d_btm0:
+            x = dstate.get_mutable_value(1)
+            x[0] = d_up
+            x[1] = d_btm
+        if v != v0:
+            dstate.get_mutable_value(2)[0] = v
+        if area:
+            dstate.get_mutable_value(3)[0] += area
+
     def _update(self, context, dstate):
         y_tool, z_tool = self._u_tool.Eval(context).tolist()
         p = self._u_wp.Eval(context).item()
@@ -168,16 +284,32 @@ class GrindingProcess(LeafSystem):
         # groups need no write (each state access is a ~1 µs binding call).
         y_prev, has_prev, hbound, fn0, d_up0, d_btm0, v0, p0 = field[n2:].tolist()
         v = (y_tool - y_prev) / self._dt if has_prev else 0.0
-        c = self._c_support
-        if c > 0.0 and (d_up0 > 0.0 or d_btm0 > 0.0):
-            p = self._balance(p, p0, 0.5 * (d_up0 + d_btm0), fn0, v, omega, c)
         g = self._geometry
-        zb = g.z_wp0 + p
         yw = y_tool - g.y_wp0
+        if self._k_contact > 0.0:
+            self._contact_update(dstate, field, n2, yw, z_tool, p, dz_up, dz_btm, dy_up, dy_btm,
+                                 omega, v, y_tool, hbound, fn0, d_up0, d_btm0, v0)
+            return
+        c = self._c_support
+        if c > 0.0:
+            if d_up0 > 0.0 or d_btm0 > 0.0:  # in contact: predict from the last cut
+                p = self._balance(p, p0, 0.5 * (d_up0 + d_btm0), fn0, v, omega, c)
+            else:  # entering contact? probe at p_in without cutting, then balance
+                zb = g.z_wp0 + p
+                pu, pb, _ = self._cutter.cut(
+                    field[:n2].reshape(2, -1), yw + dy_up, z_tool + dz_up - zb,
+                    yw + dy_btm, z_tool + dz_btm - zb, hbound, probe=True)
+                if pu > 0.0 or pb > 0.0:
+                    p = self._balance(p, p, 0.5 * (pu + pb), fn0, v, omega, c)
+        zb = g.z_wp0 + p
         d_up, d_btm, area = self._cutter.cut(
             field[:n2].reshape(2, -1), yw + dy_up, z_tool + dz_up - zb,
             yw + dy_btm, z_tool + dz_btm - zb, hbound)
         fn, ft = self._force.forces(0.5 * (d_up + d_btm), v, omega)
+        if self._lag < 1.0:
+            a = self._lag
+            fn = fn0 + a * (fn - fn0)
+            ft = fn * self._force.ft_over_fn
         field[n2] = y_tool
         field[n2 + 1] = 1.0
         field[n2 + 3] = fn

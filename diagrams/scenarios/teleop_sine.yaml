@@ -16,7 +16,7 @@ process:
   feed_rate_mm_per_s: 0.2
   spindle_speed_rpm: 30000.0
   start_y_mm: 1.0
-  gap_um: 300.0
+  gap_um: 100.0
 operator:
   participant: p1
   seed: 0
