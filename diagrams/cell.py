@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, MatrixGain
+from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, Gain, MatrixGain
 
 from diagrams import world
 from systems.force_estimator import ForceEstimator  # noqa: F401  (re-exported for teleop)
@@ -71,11 +71,15 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     # deflection of that balanced force (tau = 0)
     grinding = b.AddNamedSystem("grinding", GrindingProcess(
         m.force, m.surface, m.geometry, dt, support_compliance=1.0 / m.piezo.stiffness,
-        contact_stiffness=m.contact_stiffness, tool_model=m.tool))
+        contact_stiffness=m.contact_stiffness, tool_model=m.tool, hardness=m.hardness))
     tool = b.AddNamedSystem("tool", ToolCompliance(m.tool, dt, tau=0.0))
     ft_sensor = b.AddNamedSystem("ft_sensor", FtSensor(m.ft_sensor, dt, seed=scenario.sensor.seed))
     knob = b.AddNamedSystem("knob", Knob(m.knob, dt))
-    human = b.AddNamedSystem("human", make_human_operator(m.participant, dt))
+    if m.participant is not None:
+        human = b.AddNamedSystem("human", make_human_operator(m.participant, dt))
+    else:  # an automatic controller drives the piezo: nobody holds the knob
+        human = None
+        hand = b.AddNamedSystem("no_hand", ConstantVectorSource([0.0]))
 
     # hexapod pose (x, y, z, u, v, w) -> undeflected tool bottom (y, z) in W
     sel = np.zeros((2, 6))
@@ -97,15 +101,22 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     b.Connect(grinding.GetOutputPort("forces"), ft_only.get_input_port())
     b.Connect(ft_only.get_output_port(), spindle.GetInputPort("tangential_force"))
     # the simulated participant: eyes on the display, hand on the knob
-    b.Connect(knob.GetOutputPort("motor_torque"), human.GetInputPort("felt_torque"))
-    b.Connect(knob.GetOutputPort("angle_measured"), human.GetInputPort("knob_angle"))
-    b.Connect(human.GetOutputPort("hand_torque"), knob.GetInputPort("hand_torque"))
+    if human is not None:
+        b.Connect(knob.GetOutputPort("motor_torque"), human.GetInputPort("felt_torque"))
+        b.Connect(knob.GetOutputPort("angle_measured"), human.GetInputPort("knob_angle"))
+        b.Connect(human.GetOutputPort("hand_torque"), knob.GetInputPort("hand_torque"))
+        hand_out = human.GetOutputPort("hand_torque")
+        display_in = human.GetInputPort("displayed_normal_force")
+    else:
+        b.Connect(hand.get_output_port(), knob.GetInputPort("hand_torque"))
+        hand_out = hand.get_output_port()
+        display_in = b.AddNamedSystem("display", Gain(1.0, 1)).get_input_port()  # a monitor
 
     b.ExportInput(hexapod.GetInputPort("pose_command"), "hexapod.pose_command")
     b.ExportInput(piezo.GetInputPort("command_voltage"), "piezo.command_voltage")
     b.ExportInput(knob.GetInputPort("motor_torque_command"), "knob.motor_torque_command")
     b.ExportInput(spindle.GetInputPort("speed_command"), "spindle.speed_command")
-    b.ExportInput(human.GetInputPort("displayed_normal_force"), "display.normal_force")
+    b.ExportInput(display_in, "display.normal_force")
     for sysm, port in [(hexapod, "pose_measured"), (hexapod, "leg_lengths"), (hexapod, "status"),
                        (piezo, "position_measured"), (piezo, "amplifier_voltage"),
                        (knob, "angle_measured"), (knob, "torque_measured"), (knob, "motor_torque"),
@@ -119,7 +130,7 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     b.ExportOutput(grinding.GetOutputPort("material_removed"), "truth.material_removed")
     b.ExportOutput(tool.GetOutputPort("deflection"), "truth.tool_deflection")
     b.ExportOutput(piezo.GetOutputPort("position"), "truth.piezo_position")
-    b.ExportOutput(human.GetOutputPort("hand_torque"), "truth.hand_torque")
+    b.ExportOutput(hand_out, "truth.hand_torque")
     diagram = b.Build()
     diagram.set_name("cell")
     return Cell(diagram=diagram, models=m, grinding=grinding)

@@ -3,6 +3,7 @@
     deburr scenarios                       list the built-in scenarios
     deburr run [SCENARIO_OR_FILE] [--out DIR] [--duration SECONDS] [--set key=value ...]
     deburr calibrate                       print the grinding-force calibration residuals
+    deburr learn RECORDING... --db FILE    learn force-reaction DMPs into a database
 """
 
 import argparse
@@ -40,6 +41,15 @@ def _cmd_calibrate(_args):
     return 0
 
 
+def _cmd_learn(args):
+    from diagrams.learn import learn_from_recordings
+
+    summary = learn_from_recordings(args.recordings, args.db, args.participant,
+                                    role=args.role, relearn=args.relearn)
+    print(json.dumps(summary, indent=2, default=str))
+    return 0
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="deburr", description="Simulate the deburring cell of the thesis.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -55,6 +65,13 @@ def build_parser():
     r.set_defaults(func=_cmd_run)
     sub.add_parser("calibrate", help="print the grinding-force calibration residual table"
                    ).set_defaults(func=_cmd_calibrate)
+    lr = sub.add_parser("learn", help="learn force-reaction DMPs from recordings into a database")
+    lr.add_argument("recordings", nargs="+", metavar="RECORDING", help="recording.h5 files of runs")
+    lr.add_argument("--db", required=True, metavar="FILE", help="SQLite database to create or extend")
+    lr.add_argument("--participant", help="name for files without a 'participant' attribute")
+    lr.add_argument("--role", choices=["expert", "experienced", "participant"], default="participant")
+    lr.add_argument("--relearn", action="store_true", help="learn files already in the database again")
+    lr.set_defaults(func=_cmd_learn)
     return p
 
 
@@ -62,7 +79,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as err:
+    except (ScenarioError, ValueError, FileNotFoundError) as err:
         print(f"deburr: {err}", file=sys.stderr)
         return 2
 

@@ -21,6 +21,15 @@ from diagrams import plots
 from diagrams.recording import Recording
 from diagrams.scenario import Scenario, dump_scenario
 from diagrams.teleop import build_teleop
+
+
+def build_for(scenario):
+    """The diagram of a scenario's kind: teleoperation, or an automatic force controller."""
+    if scenario.kind == "teleop":
+        return build_teleop(scenario)
+    from diagrams.force_control import build_force_control  # kinds force_dmp, force_pi
+
+    return build_force_control(scenario)
 from models.force_metrics import BAND_N, first_contact_time, in_band_fraction
 from models.form_error import form_error_stats
 
@@ -56,14 +65,17 @@ def run_scenario(scenario: Scenario, out_dir, duration_s=None, progress=True) ->
         raise ValueError(f"duration must be positive seconds, got {duration}")
     (out / "scenario.yaml").write_text(dump_scenario(scenario))
 
-    cell = build_teleop(scenario)
+    cell = build_for(scenario)
     _write_dot(cell.diagram, out)
     simulator = Simulator(cell.diagram)
     context = simulator.get_mutable_context()
     cell.diagram.SetRandomContext(context, RandomGenerator(scenario.operator.seed))
     simulator.Initialize()
 
-    rec = Recording(out / "recording.h5", attrs={"scenario": scenario.name})
+    attrs = {"scenario": scenario.name, "kind": scenario.kind}
+    if scenario.kind == "teleop":
+        attrs["participant"] = scenario.operator.participant
+    rec = Recording(out / "recording.h5", attrs=attrs)
     for name, (sink, units) in cell.loggers.items():
         rec.create(name, sink.get_input_port().size(), units)
     keep: dict = {}

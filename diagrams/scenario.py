@@ -47,11 +47,13 @@ class Workpiece:
 
 @dataclass
 class Burr:
-    """A burr on the workpiece: a bump of the surface that disturbs the force."""
+    """A burr on the workpiece: a raised-cosine bump of the surface, ``hardness`` times
+    as hard to cut as the workpiece (it multiplies the cutting force over its width)."""
 
     y_mm: float = _r(5.0, 0.0, 200.0)
     width_mm: float = _r(0.5, 0.05, 10.0)
     height_um: float = _r(60.0, 0.0, 1000.0)
+    hardness: float = _r(1.0, 0.1, 10.0)
 
 
 @dataclass
@@ -70,6 +72,21 @@ class Operator:
 
     participant: str = "p1"
     seed: int = _r(0, 0, 2**31 - 1)
+
+
+@dataclass
+class Controller:
+    """The automatic force controller of kinds ``force_dmp`` and ``force_pi`` (§6.3-6.4).
+
+    ``database``: SQLite file of learned reactions (``deburr learn``) for ``force_dmp``;
+    ``participant``: restrict the reactions to one participant ("" = all). PI gains in
+    SI (m/N, m/(N·s)); 0 picks them from the plant (systems/force_pi.pi_gains_for_plant).
+    """
+
+    database: str = ""
+    participant: str = ""
+    kp_m_per_N: float = _r(0.0, 0.0, 1.0)
+    ki_m_per_Ns: float = _r(0.0, 0.0, 10.0)
 
 
 @dataclass
@@ -92,11 +109,12 @@ class Scenario:
     workpiece: Workpiece = field(default_factory=Workpiece)
     process: Process = field(default_factory=Process)
     operator: Operator = field(default_factory=Operator)
+    controller: Controller = field(default_factory=Controller)
     sensor: Sensor = field(default_factory=Sensor)
     burrs: typing.List[Burr] = field(default_factory=list)
 
 
-KINDS = ("teleop",)
+KINDS = ("teleop", "force_dmp", "force_pi")
 SHAPES = ("sine", "flat", "appendix_b1", "appendix_b2", "appendix_b3", "csv")
 
 
@@ -166,6 +184,8 @@ def validate(scenario: Scenario, source: str = "scenario") -> Scenario:
     for i, b in enumerate(scenario.burrs):
         if b.y_mm > wp.length_mm:
             problems.append(f"'burrs[{i}].y_mm' = {b.y_mm} lies beyond the workpiece (length {wp.length_mm} mm)")
+    if scenario.kind == "force_dmp" and not scenario.controller.database:
+        problems.append("'controller.database' is required when kind is 'force_dmp'")
     if scenario.duration_s < scenario.time_step_s:
         problems.append("'duration_s' is shorter than one time step")
     if problems:

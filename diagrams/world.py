@@ -27,6 +27,7 @@ HEXAPOD_Y_ORIGIN = 10e-3
 @dataclass
 class CellModels:
     surface: TwoLineSurface
+    hardness: np.ndarray  # cutting-force multiplier per surface cell (burrs)
     geometry: GrindingGeometry
     force: object
     tool: ToolComplianceModel
@@ -68,21 +69,25 @@ def make_surface(wp) -> TwoLineSurface:
     raise ValueError(f"workpiece.shape {wp.shape!r} is not known")
 
 
-def add_burrs(surface: TwoLineSurface, burrs) -> TwoLineSurface:
-    """Raise raised-cosine bumps (``height_um`` over ``width_mm``) on both scan lines."""
+def add_burrs(surface: TwoLineSurface, burrs):
+    """Raise raised-cosine bumps (``height_um`` over ``width_mm``) on both scan lines;
+    return the new surface and the hardness profile (cutting-force multiplier per cell)."""
     h = surface.heights.copy()
     y = surface.y
+    hardness = np.ones(surface.n)
     for bur in burrs:
         x = (y - bur.y_mm * 1e-3) / (bur.width_mm * 1e-3)
-        bump = np.where(np.abs(x) < 0.5, 0.5 * (1 + np.cos(2 * math.pi * x)), 0.0)
+        inside = np.abs(x) < 0.5
+        bump = np.where(inside, 0.5 * (1 + np.cos(2 * math.pi * x)), 0.0)
         h += bur.height_um * 1e-6 * bump
+        hardness[inside] = np.maximum(hardness[inside], bur.hardness)
     out = surface.copy()
     out.set_heights(h)
-    return out
+    return out, hardness
 
 
 def cell_models(scenario) -> CellModels:
-    surface = add_burrs(make_surface(scenario.workpiece), scenario.burrs)
+    surface, hardness = add_burrs(make_surface(scenario.workpiece), scenario.burrs)
     pr = scenario.process
     # tool bottom at z = 0 for hexapod z = 0; the highest surface point sits gap below it
     # with the piezo retracted (§6.2: "by default, the tool does not touch the workpiece")
@@ -96,6 +101,7 @@ def cell_models(scenario) -> CellModels:
     end_y = min(surface.y_end, pr.start_y_mm * 1e-3 + feed * scenario.duration_s)
     return CellModels(
         surface=surface,
+        hardness=hardness,
         geometry=geometry,
         force=DEFAULT_FORCE_MODEL,
         tool=ToolComplianceModel(),
@@ -104,7 +110,8 @@ def cell_models(scenario) -> CellModels:
         piezo=PiezoModel(),
         ft_sensor=FtSensorModel(force_noise_std=scenario.sensor.noise_N),
         knob=KnobModel(),
-        participant=participant_preset(scenario.operator.participant),
+        participant=(participant_preset(scenario.operator.participant)
+                     if scenario.kind == "teleop" else None),
         initial_pose=start_pose,
         tool_offset_y=HEXAPOD_Y_ORIGIN,
         tool_offset_z=0.0,

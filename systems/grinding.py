@@ -20,6 +20,9 @@ clip the height field (models/surface.py), and the force of the true engaged dep
 (mean of the two lines), feed and spindle speed (models/grinding_force.py) is latched.
 Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
 
+``hardness`` (n values, default 1) multiplies the cutting force where the tool's lowest
+point is (burrs harder than the workpiece).
+
 ``force_lag`` τ_f (s, default 0 = none) lets the latched force build up towards the
 law's value as a first-order lag, ``Fn <- Fn + (1 - exp(-dt/τ_f))·(F(d) - Fn)``.
 assumption: the chip load of a small cBN burr reaches its steady value over several
@@ -67,7 +70,7 @@ class GrindingProcess(LeafSystem):
                  surface: TwoLineSurface | None = None,
                  geometry: GrindingGeometry | None = None, time_step: float = 1e-3,
                  support_compliance: float = 0.0, force_lag: float = 0.0,
-                 contact_stiffness: float = 0.0, tool_model=None):
+                 contact_stiffness: float = 0.0, tool_model=None, hardness=None):
         super().__init__()
         force_model = gf.DEFAULT_MODEL if force_model is None else force_model
         surface = TwoLineSurface.sinusoidal() if surface is None else surface
@@ -90,6 +93,12 @@ class GrindingProcess(LeafSystem):
                              "whose deflection ToolCompliance(tau=0) reports")
         self._k_contact = float(contact_stiffness)
         self._tool = tool_model
+        if hardness is None:
+            hardness = np.ones(surface.n)
+        hardness = np.asarray(hardness, dtype=float)
+        if hardness.shape != (surface.n,) or not np.all(np.isfinite(hardness)) or np.any(hardness <= 0):
+            raise ValueError(f"hardness must be {surface.n} finite values > 0 (one per surface cell)")
+        self._hardness = hardness.tolist()  # cutting-force multiplier at the tool's y (burrs)
         if not (math.isfinite(force_lag) and force_lag >= 0):
             raise ValueError(f"force_lag must be >= 0 s, got {force_lag!r}")
         # first-order build-up of the force towards the law's value (module docstring)
@@ -197,6 +206,8 @@ class GrindingProcess(LeafSystem):
         D_btm = max(D_btm, i_btm)
         c, kc, tool, force = self._c_support, self._k_contact, self._tool, self._force
         ratio = force.ft_over_fn
+        ih = int(round((yw - self._y0) / self._dy))
+        hard = self._hardness[min(max(ih, 0), self._n - 1)]
 
         def shifts(fn):  # approach of the workpiece to line j when the force becomes fn
             dzu, dzb, _, _ = tool.deflection(fn, fn * ratio)
@@ -211,7 +222,7 @@ class GrindingProcess(LeafSystem):
                 return 0.0
             du, db = D_up + su, D_btm + sb
             dm = 0.5 * ((du if du > 0.0 else 0.0) + (db if db > 0.0 else 0.0))
-            fc = force.forces(dm, v, omega)[0]
+            fc = hard * force.forces(dm, v, omega)[0]
             fe = kc * delta
             return fc if fc < fe else fe
 
