@@ -4,6 +4,10 @@
     deburr run [SCENARIO_OR_FILE] [--out DIR] [--duration SECONDS] [--set key=value ...]
     deburr calibrate                       print the grinding-force calibration residuals
     deburr learn RECORDING... --db FILE    learn force-reaction DMPs into a database
+    deburr demos --out DIR --db FILE [--duration S] [--participants p1,p2,p3]
+                 [--experiments N] [--seed N] [--jobs N]
+                                           simulated demonstrations -> recordings -> database
+    deburr compare OUT_DIR... [--out DIR]  table and plot comparing runs (per-burr metrics)
 """
 
 import argparse
@@ -50,6 +54,34 @@ def _cmd_learn(args):
     return 0
 
 
+def _cmd_demos(args):
+    from diagrams.demonstrations import make_demonstrations
+
+    res = make_demonstrations(args.out, args.db, participants=args.participants,
+                              n_experiments=args.experiments, duration_s=args.duration,
+                              seed=args.seed, jobs=args.jobs, progress=not args.quiet)
+    learn = res["learn"]
+    for r in res["runs"]:
+        share = r["in_band_fraction"]
+        print(f"{r['participant']:6s} exp{r['experiment']}  {len(r['burrs'])} burrs  "
+              f"in band {'-' if share is None else f'{share:.3f}'}  {r['outcome']}")
+    print(f"learnt {learn['reactions']} reactions from {learn['learned']} recordings "
+          f"({learn['segments']} segments, skipped {learn['skipped']}); database "
+          f"{res['db']} now holds {learn['database']['reactions']} reactions of "
+          f"{learn['database']['participants']} participants")
+    print(f"outputs written to {args.out}/ (demonstrations.json)")
+    return 0
+
+
+def _cmd_compare(args):
+    from diagrams.compare import compare_runs, format_table
+
+    rows = compare_runs(args.runs, args.out)
+    print(format_table(rows))
+    print(f"comparison written to {args.out}/ (comparison.md, comparison.json, comparison.png)")
+    return 0
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="deburr", description="Simulate the deburring cell of the thesis.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -72,6 +104,23 @@ def build_parser():
     lr.add_argument("--role", choices=["expert", "experienced", "participant"], default="participant")
     lr.add_argument("--relearn", action="store_true", help="learn files already in the database again")
     lr.set_defaults(func=_cmd_learn)
+    dm = sub.add_parser("demos", help="simulate demonstrations (participants x experiments over "
+                        "random burrs) and learn them into a database")
+    dm.add_argument("--out", required=True, metavar="DIR", help="folder for the runs")
+    dm.add_argument("--db", required=True, metavar="FILE", help="SQLite database to create or extend")
+    dm.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run (default 30)")
+    dm.add_argument("--participants", default="p1,p2,p3",
+                    help="comma-separated participant presets (default p1,p2,p3)")
+    dm.add_argument("--experiments", type=int, default=3, help="runs per participant (default 3)")
+    dm.add_argument("--seed", type=int, default=0, help="seed of the burrs and operators (default 0)")
+    dm.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1)")
+    dm.add_argument("--quiet", action="store_true", help="no progress lines")
+    dm.set_defaults(func=_cmd_demos)
+    cp = sub.add_parser("compare", help="compare runs: per-burr settling, overshoot, time in band, "
+                        "peak force, in-band share")
+    cp.add_argument("runs", nargs="+", metavar="OUT_DIR", help="output folders of `deburr run`")
+    cp.add_argument("--out", default="out/compare", help="folder for comparison.* (default out/compare)")
+    cp.set_defaults(func=_cmd_compare)
     return p
 
 

@@ -3,7 +3,9 @@
 Outputs in ``out_dir``: ``summary.json``, ``recording.h5`` (appended and flushed once
 per simulated second, so an interrupted run keeps what it had), ``forces.png``,
 ``knob_piezo.png``, ``surface.png``, ``diagram.dot`` (+ ``diagram.svg`` when the
-graphviz ``dot`` program exists) and ``scenario.yaml`` (the scenario as run).
+graphviz ``dot`` program exists) and ``scenario.yaml`` (the scenario as run); for a
+scenario with burrs also ``burrs.png`` and the per-burr metrics under ``burrs`` in the
+summary (``burr_metrics``); for an automatic controller its settings under ``controller``.
 """
 
 import json
@@ -21,6 +23,8 @@ from diagrams import plots
 from diagrams.recording import Recording
 from diagrams.scenario import Scenario, dump_scenario
 from diagrams.teleop import build_teleop
+from diagrams.world import HEXAPOD_Y_ORIGIN
+from models.surface import R_TOOL
 
 
 def build_for(scenario):
@@ -30,7 +34,8 @@ def build_for(scenario):
     from diagrams.force_control import build_force_control  # kinds force_dmp, force_pi
 
     return build_force_control(scenario)
-from models.force_metrics import BAND_N, first_contact_time, in_band_fraction
+from models.force_metrics import (BAND_N, CONTACT_N, first_contact_time, in_band_fraction,
+                                  reaction_metrics)
 from models.form_error import form_error_stats
 
 CHUNK_S = 1.0  # flush the recording once per simulated second
@@ -109,12 +114,129 @@ def run_scenario(scenario: Scenario, out_dir, duration_s=None, progress=True) ->
     surface_after = cell.surface(context)
     summary = summarize(scenario, series, cell.initial_surface, surface_after,
                         sim_time=context.get_time(), wall_time=wall, outcome=outcome)
+    if scenario.burrs:
+        summary["burrs"] = _finite(burr_metrics(scenario, series, cell.cell.models.tool_offset_y))
+    info = getattr(cell, "info", None)
+    if info:
+        ctrl = dict(info)
+        counts = getattr(getattr(cell, "controller", None), "reaction_counts", None)
+        if counts is not None:
+            ctrl["reaction_counts"] = counts(context)
+        summary["controller"] = _finite(ctrl)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     plots.plot_forces(series, out / "forces.png", title=f"{scenario.name}: normal force")
     plots.plot_knob_piezo(series, out / "knob_piezo.png")
     plots.plot_surface(cell.initial_surface.y, cell.initial_surface.heights,
                        surface_after.heights, out / "surface.png")
+    if scenario.burrs:
+        plot_burrs(series, summary["burrs"], out / "burrs.png", title=f"{scenario.name}: burrs")
     return summary
+
+
+BURR_METRICS = ("settling_time_s", "overshoot_N", "time_in_band_fraction", "peak_force_N")
+
+
+def burr_windows(scenario, series, tool_offset_y=HEXAPOD_Y_ORIGIN):
+    """(t_reach, t_end, t_hard_out) per burr (s; NaN if not reached), in scenario order.
+
+    The tool's lowest generator is at y_tool = hexapod y + ``tool_offset_y`` (W = the
+    workpiece frame in y, diagrams/world.py). The tool **reaches** a burr when y_tool
+    passes the burr's front edge ``y_b - w/2``, and leaves its hard zone at
+    ``y_b + w/2``. (The front of the contact arc, ``sqrt(2 r d)`` ~ 0.9 mm ahead at the
+    ~0.2 mm depth of cut of a 10 N cut, meets the burr earlier, but measured on
+    force_pi_burrs the piezo starts to give way only when the lowest generator reaches
+    the front edge: the thin front of the arc carries little of the force.) The window
+    of a burr runs from its reach to the next burr's reach (burrs ordered by y) or the
+    end of the run, so it includes the force drop when the tool leaves the hard zone.
+    """
+    tp, pose = series["hexapod.pose_measured"]
+    y_tool = pose[:, 1] + tool_offset_y
+
+    def first(cond):
+        idx = np.flatnonzero(cond)
+        return float(tp[idx[0]]) if idx.size else float("nan")
+
+    order = sorted(range(len(scenario.burrs)), key=lambda i: scenario.burrs[i].y_mm)
+    t_end = float(tp[-1])
+    rows = {}
+    for i in order:
+        b = scenario.burrs[i]
+        front, back = (b.y_mm - b.width_mm / 2) * 1e-3, (b.y_mm + b.width_mm / 2) * 1e-3
+        rows[i] = [first(y_tool >= front), t_end, first(y_tool >= back)]
+    for i, j in zip(order[:-1], order[1:]):
+        if math.isfinite(rows[j][0]):
+            rows[i][1] = rows[j][0]
+    return [tuple(rows[i]) for i in range(len(scenario.burrs))]
+
+
+def burr_metrics(scenario, series, tool_offset_y=HEXAPOD_Y_ORIGIN) -> dict:
+    """Per-burr response metrics (``models.force_metrics.reaction_metrics`` on the
+    displayed Fn, the force the operator or controller acts on) over each burr's window
+    (``burr_windows``), and their means over the burrs reached (settling: over the
+    burrs that settled; ``n_settled`` says how many)."""
+    td, f = series["display.forces"]
+    per = []
+    for b, (t0, t1, t_out) in zip(scenario.burrs, burr_windows(scenario, series, tool_offset_y)):
+        row = {"y_mm": b.y_mm, "width_mm": b.width_mm, "height_um": b.height_um,
+               "hardness": b.hardness, "t_reach_s": t0, "t_leave_s": t_out,
+               "t_window_end_s": t1, "reached": False}
+        if math.isfinite(t0) and np.count_nonzero((td >= t0) & (td <= t1)) >= 2:
+            row.update(reaction_metrics(td, f[:, 0], t0, t1))
+            row["reached"] = True
+        per.append(row)
+    done = [r for r in per if r["reached"]]
+    mean = {}
+    for k in BURR_METRICS:
+        v = np.array([r[k] for r in done], dtype=float)
+        v = v[np.isfinite(v)]
+        mean[k] = float(v.mean()) if v.size else float("nan")
+    mean["n_reached"] = len(done)
+    mean["n_settled"] = int(sum(math.isfinite(r["settling_time_s"]) for r in done))
+    return {"window": "from the tool's lowest generator at the burr's front edge to the "
+                      "next burr's (or the end of the run); metrics on display.forces Fn",
+            "per_burr": per, "mean": mean}
+
+
+def plot_burrs(series, burrs: dict, path, title=""):
+    """Fn with the band, each burr's window (shaded, from the vertical line) and the
+    tool's passage over its hard zone (hatched); the DMP controller's mode if logged."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.axhspan(*BAND_N, color="tab:green", alpha=0.2, label="band 9.8-10.5 N (§6.3)")
+    td, f = series["display.forces"]
+    ax.plot(td, f[:, 0], lw=0.7, color="tab:blue", label="Fn displayed")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, row in enumerate(burrs["per_burr"]):
+        if not row["reached"]:
+            continue
+        c = colors[(k + 1) % len(colors)]
+        ax.axvspan(row["t_reach_s"], row["t_window_end_s"], color=c, alpha=0.08)
+        t_out = row["t_leave_s"]
+        ax.axvspan(row["t_reach_s"], t_out if t_out is not None else td[-1], color=c,
+                   alpha=0.4, hatch="//", fill=False, lw=0)
+        st = row["settling_time_s"]
+        ax.axvline(row["t_reach_s"], color=c, lw=0.8)
+        ax.text(row["t_reach_s"], 0.98, (
+            f"#{k + 1} {row['height_um']:.0f} µm x{row['hardness']:.1f}\n"
+            f"settle {'-' if st is None else f'{st:.2f} s'}, in band "
+            f"{100 * row['time_in_band_fraction']:.0f} %"),
+            transform=ax.get_xaxis_transform(), va="top", fontsize=7, color=c)
+    if "controller.mode" in series:
+        tm, mode = series["controller.mode"]
+        ax2 = ax.twinx()
+        ax2.step(tm, mode[:, 0], where="post", lw=0.6, color="tab:gray", alpha=0.7)
+        ax2.set_ylabel("DMP controller mode", color="tab:gray")
+        ax2.set_ylim(-0.2, 8)
+        ax2.set_yticks([0, 1, 2, 3])
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("normal force (N)")
+    ax.set_title(title or "burrs")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def summarize(scenario, series, surface_before, surface_after, sim_time, wall_time, outcome) -> dict:
@@ -154,6 +276,8 @@ def _finite(obj):
     """JSON has no NaN: write null instead."""
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj

@@ -1,0 +1,206 @@
+"""Automatic force control of the cell (thesis §6.3-6.4, §11.2): the cell without a
+participant plus its software, with a force-DMP controller or the PI baseline.
+
+``build_force_control(scenario) -> ForceControl`` (same fields as ``diagrams.teleop.Teleop``:
+``diagram``, ``cell``, ``loggers`` {name: (VectorLogSink, units)}, ``initial_surface``,
+``surface(root_context)``; plus ``controller``, the controller system).
+
+Software around the cell (the first three as in ``diagrams/teleop.py``):
+
+- the hexapod is commanded once to the end of the feed move (its controller moves at the
+  feed rate, §6.1.1); the spindle runs at the scenario's speed;
+- ``ForceEstimator`` decomposes the F/T wrench into (Fn, Ft) (eq. 6.1-6.4) -> Fn, which
+  also goes to the display (a monitor: nobody holds the knob, it stays untouched);
+- the controller turns Fn into a piezo set point (m) -> Gain 1e4 V/m (10 V = 1 mm,
+  models/piezo.py) -> ``piezo.command_voltage``:
+
+  * kind ``force_dmp``: ``ForceDmpController`` with the reactions of
+    ``controller.database`` (``ReactionLibrary.from_database``, restricted to
+    ``controller.participant`` if set) and its approach mode on: it ramps the set point
+    up from the measured piezo position until first contact and loads the tool to 10 N
+    (``APPROACH_SPEED`` / ``LOADING_SPEED`` below), then replays the best learnt
+    reaction whenever Fn leaves the 9.8-10.5 N band. It also reads
+    ``piezo.position_measured``.
+  * kind ``force_pi``: ``make_force_pi`` with ``controller.kp_m_per_N`` /
+    ``controller.ki_m_per_Ns``, or (both 0) ``pi_gains_for_plant(27 N/mm, piezo
+    bandwidth)``. **Approach** (a PI on Fn sees no force before contact and would wind
+    up its integrator with the full 10 N error while the piezo travels the gap): the PI
+    starts from the set point ``contact_setpoint(scenario) - PI_APPROACH_MARGIN``, the
+    piezo position where the undeflected tool circle first touches the workpiece under
+    the start position (from the geometry of ``diagrams.world``), less a margin; the
+    PI's own integral action then closes the last ``PI_APPROACH_MARGIN`` into contact
+    and loads the tool to 10 N. The piezo slews there from 0 in the first ~50 ms.
+
+Logged (names as in teleop): every cell output port, ``display.forces``,
+``piezo.command_voltage`` and ``controller.piezo_setpoint`` (m); for the DMP controller
+also ``controller.mode`` (0 idle, 1 waiting, 2 executing, 3 approaching) and
+``controller.reaction_id`` (database DMP id, -1 none).
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Gain, LogVectorOutput, MatrixGain
+
+from diagrams.cell import make_cell
+from diagrams.teleop import UNITS as TELEOP_UNITS
+from models.dmp_database import DMPDatabase
+from models.human_operator import FORCE_PER_METRE
+from models.piezo import bandwidth_hz
+from models.reaction_library import ReactionLibrary
+from models.surface import R_TOOL
+from systems.force_dmp_controller import ForceDmpController
+from systems.force_estimator import ForceEstimator
+from systems.force_pi import make_force_pi, pi_gains_for_plant
+
+#: V per m of piezo set point: the E-610 takes 0..10 V for the 0..1 mm stroke (§3.2).
+VOLTS_PER_METRE = 1e4
+#: m/s, DMP approach ramp before first contact. assumption: 1 mm/s crosses the largest
+#: gap of the built-in scenarios (~0.5 mm) in 0.5 s; the piezo's ~7 ms lag (21.6 Hz,
+#: models/piezo.py) then overruns contact by ~7 µm, i.e. ~0.2 N at 27 N/mm.
+APPROACH_SPEED = 1e-3
+#: m/s, DMP loading ramp from contact to 10 N. assumption: 0.4 mm/s loads 10 N
+#: (~0.37 mm at 27 N/mm) in ~1 s; the piezo lag then overruns by ~3 µm (~0.08 N).
+LOADING_SPEED = 4e-4
+#: m, the PI starts this far short of the computed contact set point. assumption: 20 µm
+#: covers the tool's initial deflection-free contact error of the geometry (the surface
+#: grid, 10 µm) with margin, and the PI closes it in a few ms.
+PI_APPROACH_MARGIN = 20e-6
+
+UNITS = dict(TELEOP_UNITS)
+UNITS.update({
+    "controller.piezo_setpoint": "m",
+    "controller.mode": "0 idle, 1 waiting, 2 executing, 3 approaching",
+    "controller.reaction_id": "database DMP id, -1 none",
+})
+
+
+@dataclass
+class ForceControl:
+    diagram: object
+    cell: object
+    controller: object = None
+    loggers: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def initial_surface(self):
+        return self.cell.models.surface
+
+    def surface(self, root_context):
+        """The workpiece surface as ground so far in ``root_context``."""
+        return self.cell.surface(root_context)
+
+
+def contact_setpoint(models) -> float:
+    """Piezo elongation (m) at which the workpiece first touches the undeflected tool
+    circle (radius ``R_TOOL``) at the start position (geometry of models/README.md:
+    surface at z = z_wp0 + p + h(y); the tool's lowest generator at (y_tool, z_tool)).
+    The higher of the two scan lines decides."""
+    s = models.surface
+    y_tool = models.initial_pose[1] + models.tool_offset_y
+    z_tool = models.initial_pose[2] + models.tool_offset_z
+    y = s.y - models.geometry.y_wp0
+    near = np.abs(y - y_tool) < R_TOOL
+    if not near.any():
+        raise ValueError(f"process.start_y_mm: the tool at y = {y_tool * 1e3:.3f} mm is not "
+                         f"over the workpiece (0..{s.y_end * 1e3:.3f} mm)")
+    circle = z_tool + R_TOOL - np.sqrt(R_TOOL ** 2 - (y[near] - y_tool) ** 2)
+    # contact when z_wp0 + p + h = circle somewhere: p = min(circle - h - z_wp0)
+    p = np.min(circle[None, :] - s.heights[:, near]) - models.geometry.z_wp0
+    return float(max(0.0, p))
+
+
+def load_library(scenario) -> ReactionLibrary:
+    """The reaction library of a ``force_dmp`` scenario (ValueError naming the key)."""
+    c = scenario.controller
+    path = Path(c.database)
+    if not path.is_file():
+        raise ValueError(f"controller.database: no such file {c.database!r} (make one with "
+                         f"`deburr demos --db {c.database}` or `deburr learn`)")
+    with DMPDatabase(path) as db:
+        lib = ReactionLibrary.from_database(db, participant=c.participant or None)
+    if len(lib) == 0:
+        who = f" of participant {c.participant!r}" if c.participant else ""
+        raise ValueError(f"controller.database: {c.database!r} holds no complete force "
+                         f"reaction{who} to replay")
+    return lib
+
+
+def pi_gains(scenario, models) -> tuple:
+    """(kp m/N, ki m/(N s)): the scenario's, or from the plant if both are 0."""
+    c = scenario.controller
+    if c.kp_m_per_N > 0 or c.ki_m_per_Ns > 0:
+        return float(c.kp_m_per_N), float(c.ki_m_per_Ns), "scenario"
+    kp, ki = pi_gains_for_plant(FORCE_PER_METRE, bandwidth_hz(models.piezo, scenario.time_step_s))
+    return kp, ki, "pi_gains_for_plant"
+
+
+def build_force_control(scenario, library: ReactionLibrary | None = None) -> ForceControl:
+    """The automatic force-control diagram of ``scenario`` (kind ``force_dmp`` or
+    ``force_pi``; see the module docstring). ``library`` overrides the database of a
+    ``force_dmp`` scenario (tests)."""
+    if scenario.kind not in ("force_dmp", "force_pi"):
+        raise ValueError(f"kind: build_force_control takes 'force_dmp' or 'force_pi', "
+                         f"got {scenario.kind!r}")
+    dt = scenario.time_step_s
+    b = DiagramBuilder()
+    cell = make_cell(scenario)
+    m = cell.models
+    cell_sys = b.AddNamedSystem("cell", cell.diagram)
+    port = cell_sys.GetInputPort
+    out = cell_sys.GetOutputPort
+
+    end_pose = np.array(m.initial_pose, dtype=float)
+    end_pose[1] = m.end_y - m.tool_offset_y
+    hex_cmd = b.AddNamedSystem("feed_move", ConstantVectorSource(end_pose))
+    b.Connect(hex_cmd.get_output_port(), port("hexapod.pose_command"))
+    speed = b.AddNamedSystem("spindle_speed", ConstantVectorSource([m.spindle_speed]))
+    b.Connect(speed.get_output_port(), port("spindle.speed_command"))
+    knob = b.AddNamedSystem("knob_motor_off", ConstantVectorSource([0.0]))
+    b.Connect(knob.get_output_port(), port("knob.motor_torque_command"))
+
+    estimator = b.AddNamedSystem("force_estimator", ForceEstimator(m.ft_sensor, dt))
+    b.Connect(out("ft_sensor.wrench"), estimator.GetInputPort("wrench"))
+    fn_only = b.AddNamedSystem("normal_force", MatrixGain(np.array([[1.0, 0.0]])))
+    b.Connect(estimator.GetOutputPort("forces"), fn_only.get_input_port())
+    b.Connect(fn_only.get_output_port(), port("display.normal_force"))
+
+    info = {"kind": scenario.kind}
+    if scenario.kind == "force_dmp":
+        lib = library if library is not None else load_library(scenario)
+        ctrl = ForceDmpController(lib, dt, approach=True, approach_speed=APPROACH_SPEED,
+                                  loading_speed=LOADING_SPEED)
+        ctrl_sys = b.AddNamedSystem("force_dmp", ctrl)
+        b.Connect(fn_only.get_output_port(), ctrl_sys.GetInputPort("normal_force"))
+        b.Connect(out("piezo.position_measured"), ctrl_sys.GetInputPort("piezo_position"))
+        info.update(reactions=len(lib), database=scenario.controller.database,
+                    participant=scenario.controller.participant)
+    else:
+        kp, ki, source = pi_gains(scenario, m)
+        s0 = max(0.0, contact_setpoint(m) - PI_APPROACH_MARGIN)
+        ctrl_sys = b.AddNamedSystem("force_pi", make_force_pi(kp, ki, dt, initial_setpoint=s0))
+        ctrl = ctrl_sys
+        b.Connect(fn_only.get_output_port(), ctrl_sys.GetInputPort("normal_force"))
+        info.update(kp_m_per_N=kp, ki_m_per_Ns=ki, gains_from=source,
+                    initial_setpoint_m=s0)
+    volts = b.AddNamedSystem("setpoint_to_volts", Gain(VOLTS_PER_METRE, 1))
+    b.Connect(ctrl_sys.GetOutputPort("piezo_setpoint"), volts.get_input_port())
+    b.Connect(volts.get_output_port(), port("piezo.command_voltage"))
+
+    loggers = {}
+    for i in range(cell_sys.num_output_ports()):
+        p = cell_sys.get_output_port(i)
+        loggers[p.get_name()] = (LogVectorOutput(p, b, dt), UNITS.get(p.get_name(), ""))
+    loggers["display.forces"] = (LogVectorOutput(estimator.GetOutputPort("forces"), b, dt),
+                                 UNITS["display.forces"])
+    loggers["piezo.command_voltage"] = (LogVectorOutput(volts.get_output_port(), b, dt), "V")
+    names = ["piezo_setpoint"] + (["mode", "reaction_id"] if scenario.kind == "force_dmp" else [])
+    for name in names:
+        key = f"controller.{name}"
+        loggers[key] = (LogVectorOutput(ctrl_sys.GetOutputPort(name), b, dt), UNITS[key])
+    diagram = b.Build()
+    diagram.set_name(f"{scenario.kind}:{scenario.name}")
+    return ForceControl(diagram=diagram, cell=cell, controller=ctrl, loggers=loggers, info=info)
