@@ -27,6 +27,7 @@ import numpy as np
 
 from models import grinding_force as gf
 from models import tool_compliance as tc
+from models.contact import solve_contact
 from models.surface import DY_DEFAULT, R_TOOL, TwoLineSurface
 
 
@@ -45,14 +46,18 @@ class SteadyState:
 
     @property
     def form_error(self) -> float:
-        """h_btm - h_up left behind (m): dz_btm - dz_up."""
-        return self.dz_btm - self.dz_up
+        """h_btm - h_up left behind (m): d_up - d_btm, the difference of the depths each
+        line is cut to (= dz_btm - dz_up while both lines cut; the up line's depth when
+        the btm line is deflected clear of the material)."""
+        return self.d_up - self.d_btm
 
 
 def steady_state(depth_cmd: float, feed: float, omega: float,
                  force: gf.GrindingForceModel = gf.DEFAULT_MODEL,
-                 tool: tc.ToolComplianceModel = tc.DEFAULT_MODEL) -> SteadyState:
-    """Fixed point of the pass: ``Fn = f(mean_j max(Dc - dz_j, 0), feed, omega)``.
+                 tool: tc.ToolComplianceModel = tc.DEFAULT_MODEL,
+                 loop_compliance: float = tc.LOOP_COMPLIANCE) -> SteadyState:
+    """Fixed point of the pass: ``Fn = f(mean_j max(Dc - dz_j - c·Fn, 0), feed, omega)``
+    with c = ``loop_compliance`` (m/N, tool_compliance.LOOP_COMPLIANCE).
 
     ``g(Fn) = f(d(Fn)) - Fn`` is decreasing (f grows with depth, the depth shrinks with
     the deflection), ``g(0) >= 0`` and ``g(f(Dc)) <= 0``: a unique root, found by brentq.
@@ -66,7 +71,8 @@ def steady_state(depth_cmd: float, feed: float, omega: float,
 
     def depths(fn):
         dz_up, dz_btm, _, _ = tool.deflection(fn, k * fn)
-        return max(depth_cmd - dz_up, 0.0), max(depth_cmd - dz_btm, 0.0)
+        give = loop_compliance * fn
+        return max(depth_cmd - dz_up - give, 0.0), max(depth_cmd - dz_btm - give, 0.0)
 
     def g(fn):
         d_up, d_btm = depths(fn)
@@ -120,13 +126,16 @@ class PassResult:
 def simulate_pass(depth_cmd: float, feed: float = 0.2e-3, omega: float = 30000 * gf.RPM,
                   force: gf.GrindingForceModel = gf.DEFAULT_MODEL,
                   tool: tc.ToolComplianceModel = tc.DEFAULT_MODEL, *,
+                  loop_compliance: float = tc.LOOP_COMPLIANCE,
                   time_step: float = 1e-3, tau: float = tc.TAU_TOOL,
                   travel: float = 1.5e-3, height: float = 1e-3, dy: float = DY_DEFAULT,
                   r_tool: float = R_TOOL) -> PassResult:
     """Simulate one flat pass at commanded depth ``depth_cmd`` (m), ``feed`` (m/s),
     ``omega`` (rad/s). The tool starts just outside the workpiece and stops when its
-    bottom is ``travel`` (m) inside it (steady state is reached within ~τ of the bottom
-    entering). Cost ~20 µs per tick (about 0.3 s for 450 µm at 0.2 mm/s).
+    bottom is ``travel`` (m) inside it. With ``loop_compliance`` > 0 (default: the
+    cell's structural loop) every tick is the cell's implicit contact (models/contact.py,
+    as in systems/grinding.py) and ``tau`` is not used; with 0 the loop is rigid and
+    explicit, the tool following the last tick's force with lag ``tau``.
     """
     if not (math.isfinite(depth_cmd) and 0 < depth_cmd < r_tool):
         raise ValueError(f"depth_cmd must be in (0, r_tool) m, got {depth_cmd!r}")
@@ -136,13 +145,16 @@ def simulate_pass(depth_cmd: float, feed: float = 0.2e-3, omega: float = 30000 *
         raise ValueError(f"omega must be > 0 rad/s, got {omega!r}")
     if not (math.isfinite(travel) and travel > 0):
         raise ValueError(f"travel must be > 0 m, got {travel!r}")
-    alpha = tc.lag_factor(time_step, tau)
     # Start where the circle just clears the workpiece's front edge, plus 3 cells.
     half = math.sqrt(depth_cmd * (2.0 * r_tool - depth_cmd))
     y_start = -(half + 3.0 * dy)
     steps = int(math.ceil((travel - y_start) / (feed * time_step))) + 1
     surf = TwoLineSurface.flat(travel + r_tool + 10 * dy, height, dy)
+    cutter = surf.make_cutter(r_tool)
+    h = surf.heights
+    hbound = surf.height_bound()
     zc = height - depth_cmd  # commanded tool bottom, workpiece frame
+    k_c = 1.0 / loop_compliance if loop_compliance > 0 else 0.0
 
     t = np.arange(steps) * time_step
     y_tool = y_start + feed * t
@@ -151,24 +163,36 @@ def simulate_pass(depth_cmd: float, feed: float = 0.2e-3, omega: float = 30000 *
     defl_a = np.empty((steps, 4))
     rem_a = np.empty(steps)
     kappa = force.ft_over_fn
-    fn = ft = 0.0
-    dz_up = dz_btm = dy_up = dy_btm = 0.0
+    alpha = tc.lag_factor(time_step, tau)
+    fn = 0.0
     removed = 0.0
     y_prev = None
+    dz_up = dz_btm = dy_up = dy_btm = 0.0
     for k in range(steps):
         y = y_tool[k]
-        defl_a[k] = (dz_up, dz_btm, dy_up, dy_btm)
-        d_up, d_btm, area = surf.cut(y + dy_up, zc + dz_up, y + dy_btm, zc + dz_btm, r_tool)
         v = 0.0 if y_prev is None else (y - y_prev) / time_step
         y_prev = y
-        fn_new, _ = force.forces(0.5 * (d_up + d_btm), v, omega)
-        # Tool update from the force state of the previous tick (simultaneous update).
-        tz_up, tz_btm, ty_up, ty_btm = tool.deflection(fn, ft)
-        dz_up += alpha * (tz_up - dz_up)
-        dz_btm += alpha * (tz_btm - dz_btm)
-        dy_up += alpha * (ty_up - dy_up)
-        dy_btm += alpha * (ty_btm - dy_btm)
-        fn, ft = fn_new, kappa * fn_new
+        if k_c > 0:
+            dz_up, dz_btm, dy_up, dy_btm = tool.deflection(fn, kappa * fn)
+        defl_a[k] = (dz_up, dz_btm, dy_up, dy_btm)
+        if k_c > 0:  # the cell's implicit contact (models/contact.py), workpiece held fixed
+            pu, pb, _ = cutter.cut(h, y, zc + dz_up, y, zc + dz_btm, hbound, probe=True)
+            i_up, i_btm = cutter.interference
+            fn_new, _su, _sb, d_up, d_btm = solve_contact(
+                i_up, i_btm, pu, pb, fn, dz_up, dz_btm, 0.0, k_c, tool, force, v, omega)
+            tzu, tzb, _, _ = tool.deflection(fn_new, kappa * fn_new)
+            e = fn_new / k_c
+            _, _, area = cutter.cut(h, y, zc + tzu + e, y, zc + tzb + e, hbound)
+        else:  # rigid loop (explicit, as GrindingProcess without contact_stiffness): the cut
+            # gives the force; the tool follows the previous tick's force with lag tau
+            d_up, d_btm, area = cutter.cut(h, y + dy_up, zc + dz_up, y + dy_btm, zc + dz_btm, hbound)
+            fn_new, _ = force.forces(0.5 * (d_up + d_btm), v, omega)
+            tz_up, tz_btm, ty_up, ty_btm = tool.deflection(fn, kappa * fn)
+            dz_up += alpha * (tz_up - dz_up)
+            dz_btm += alpha * (tz_btm - dz_btm)
+            dy_up += alpha * (ty_up - dy_up)
+            dy_btm += alpha * (ty_btm - dy_btm)
+        fn = fn_new
         removed += area
         fn_a[k] = fn
         depth_a[k] = (d_up, d_btm)

@@ -21,12 +21,16 @@ feed and speed) while going to zero at zero depth.
 Calibration (:func:`fit_force_and_compliance`): Table 8.3 and Table 8.1 were measured with
 the real, compliant tool at the *commanded* depth, so the law is fitted jointly with the
 tool compliance (models/tool_compliance.py) on the steady state of a flattening pass,
-``d_j = Dc - dz_j(Fn, Ft)`` per scan line, ``d = mean(d_up, d_btm)``
+``d_j = max(Dc - dz_j(Fn, Ft) - c_loop·Fn, 0)`` per scan line, ``d = mean(d_up, d_btm)``,
+with the structural loop's give ``c_loop = tool_compliance.LOOP_COMPLIANCE``
 (models/flattening_pass.steady_state). Least squares on relative errors of: the 8 maximum
 resultant forces of Table 8.3, the 3 maximum normal forces and the 3 maximum form errors
-of Table 8.1. The shipped constants below are its result (multi-start, see
-benchmarks/grinding_calibration.py); :func:`calibration_report` re-checks them with the
-full flattening-pass simulation.
+of Table 8.1. The shipped constants below are its result (12 random starts reach the
+same optimum); :func:`calibration_report` re-checks them with the full flattening-pass
+simulation, which uses the cell's implicit contact (models/contact.py). Result: RMS 19.1 %
+on Table 8.3 (worst exp 5, -42 %: 39.6 N at 10000 rpm and 0.4 mm/s needs a speed-ratio
+exponent beyond the bound n <= 3), Table 8.1 forces -17.6/+1.8/-1.6 %, form errors
+-6.3/+4.6/-7.1 %.
 
 Constants (SI):
 
@@ -74,11 +78,11 @@ OMEGA_MIN = 1000 * RPM  # rad/s, assumption
 FEED_GATE = 1e-6  # m/s, assumption
 
 # Fitted jointly with tool_compliance.THETA_C, F_S (fit_force_and_compliance).
-RUB_FORCE = 19.7345  # N
-RUB_DEPTH = 156.090e-6  # m
-CHIP_FORCE = 2.43171  # N
-DEPTH_EXPONENT = 3.81365
-RATIO_EXPONENT = 1.81594
+RUB_FORCE = 11.5009  # N
+RUB_DEPTH = 17.508e-6  # m
+CHIP_FORCE = 33.2012  # N
+DEPTH_EXPONENT = 2.498
+RATIO_EXPONENT = 2.99941  # at its upper bound (exp 5 of Table 8.3 pulls it)
 
 
 def rpm_to_rad_s(rpm):

@@ -57,8 +57,8 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Fitted by :func:`models.grinding_force.fit_force_and_compliance` (Tables 8.1, 8.3).
-THETA_C = 0.0130220  # rad
-F_S = 4.89657  # N
+THETA_C = 0.0129366  # rad
+F_S = 5.56302  # N
 #: *assumption*: scan-line positions along the tool axis from the effective pivot (m).
 X_UP = 2.5e-3
 X_BTM = 7.5e-3
@@ -75,6 +75,18 @@ TOOL_DIAMETER = 4e-3
 #: ``(1 - exp(-dt/τ)) · gain < 1``, i.e. τ > 1.1 ms at 1 kHz. The steady state (and so the
 #: calibration) does not depend on τ.
 TAU_TOOL = 2e-3
+
+
+#: m/N, compliance of the tool-side structural loop that is not the tool itself (hexapod
+#: legs and joints, spindle bearings and holder, F/T sensor, contact zone), acting as a
+#: uniform normal give of both scan lines. assumption: 10 µm/N (0.1 N/µm, the order of
+#: the piezo's own stiffness). It carries the force as an elastic interference that a
+#: retracting workpiece unloads first; with a much stiffer loop the unloading is 40x
+#: steeper than the cutting law near 10 N and no participant model holds the §6.3 band
+#: (measured in the teleop cell: in band 3 % at 5 µm/N, 65 % at 10 µm/N). The force law
+#: is calibrated with it (models/flattening_pass.py), and the cell's grinding step uses
+#: it as its contact stiffness 1/LOOP_COMPLIANCE.
+LOOP_COMPLIANCE = 1e-5
 
 
 def lag_factor(time_step: float, tau: float) -> float:
