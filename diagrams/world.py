@@ -17,7 +17,7 @@ from models.knob import KnobModel
 from models.piezo import PiezoModel
 from models.spindle import SpindleModel
 from models.surface import GrindingGeometry, TwoLineSurface
-from models.tool_compliance import ToolComplianceModel
+from models.tool_compliance import LOOP_COMPLIANCE, ToolComplianceModel
 
 #: W-frame y of the hexapod's pose y = 0 (m): the middle of a 20 mm workpiece, so that
 #: the ±22.5 mm travel of the H-824 covers the workpiece (assumption).
@@ -43,15 +43,9 @@ class CellModels:
     spindle_speed: float  # rad/s
     feed_rate: float  # m/s
     end_y: float  # W y where the feed move ends (m)
-    # N/m, elastic stiffness of the tool-side structural loop not modelled elsewhere
-    # (hexapod legs and joints, spindle bearings and holder, F/T sensor, contact zone).
-    # assumption: 0.1 N/µm, the order of the piezo's own stiffness. It carries the force
-    # as an elastic interference (100 µm at 10 N) that a retracting workpiece unloads
-    # first; a much stiffer loop (2 N/µm) makes the unloading 40x steeper than the cutting
-    # law (0.045 N/µm near 10 N), and no participant model then holds the band, while
-    # the thesis's participants did (§6.3). Measured: teleop_sine in band 65 % at
-    # 0.1 N/µm, 3 % at 0.2 N/µm, 61 % at 0.05 N/µm.
-    contact_stiffness: float = 1e5
+    # N/m: the tool-side structural loop (tool_compliance.LOOP_COMPLIANCE, with which the
+    # force law is calibrated) carries the force as an elastic interference
+    contact_stiffness: float = 1.0 / LOOP_COMPLIANCE
 
 
 def make_surface(wp) -> TwoLineSurface:
