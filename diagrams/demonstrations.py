@@ -55,22 +55,28 @@ EDGE_MM = 0.1  # clearance from a slot edge beyond half the burr width
 
 
 def random_burrs(rng: np.random.Generator, y_start_mm: float, y_end_mm: float) -> list:
-    """Seeded random burrs on the stretch ``[y_start_mm, y_end_mm]`` (module docstring)."""
-    if not y_end_mm > y_start_mm:
-        raise ValueError(f"random_burrs: empty stretch {y_start_mm}..{y_end_mm} mm")
+    """Seeded random burrs on the stretch ``[y_start_mm, y_end_mm]`` (module docstring).
+
+    A stretch too short for the drawn number of burrs (each needs its width plus
+    ``2 EDGE_MM`` of slot) gets fewer; one too short for any gets none (short test runs).
+    """
+    stretch = y_end_mm - y_start_mm
     n = int(rng.integers(N_BURRS[0], N_BURRS[1] + 1))
-    slot = (y_end_mm - y_start_mm) / n
+    widths = rng.uniform(*WIDTH_MM, size=n)
+    heights = rng.uniform(*HEIGHT_UM, size=n)
+    hardness = rng.uniform(*HARDNESS, size=n)
+    offsets = rng.uniform(0.0, 1.0, size=n)
+    while n > 0 and np.any(widths[:n] + 2 * EDGE_MM > stretch / n):
+        n -= 1
+    slot = stretch / n if n else 0.0
     burrs = []
     for k in range(n):
-        w = float(rng.uniform(*WIDTH_MM))
+        w = float(widths[k])
         free = slot - w - 2 * EDGE_MM
-        if free <= 0:
-            raise ValueError(f"random_burrs: {n} burrs of {w:.2f} mm do not fit on "
-                             f"{y_end_mm - y_start_mm:.2f} mm of travel; run longer")
-        y = y_start_mm + k * slot + EDGE_MM + w / 2 + float(rng.uniform(0.0, free))
+        y = y_start_mm + k * slot + EDGE_MM + w / 2 + float(offsets[k]) * free
         burrs.append(Burr(y_mm=round(y, 4), width_mm=round(w, 4),
-                          height_um=round(float(rng.uniform(*HEIGHT_UM)), 2),
-                          hardness=round(float(rng.uniform(*HARDNESS)), 3)))
+                          height_um=round(float(heights[k]), 2),
+                          hardness=round(float(hardness[k]), 3)))
     return burrs
 
 

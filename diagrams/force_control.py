@@ -25,11 +25,16 @@ Software around the cell (the first three as in ``diagrams/teleop.py``):
     ``controller.ki_m_per_Ns``, or (both 0) ``pi_gains_for_plant(27 N/mm, piezo
     bandwidth)``. **Approach** (a PI on Fn sees no force before contact and would wind
     up its integrator with the full 10 N error while the piezo travels the gap): the PI
-    starts from the set point ``contact_setpoint(scenario) - PI_APPROACH_MARGIN``, the
+    starts from the set point ``contact_setpoint(models) - PI_APPROACH_MARGIN``, the
     piezo position where the undeflected tool circle first touches the workpiece under
-    the start position (from the geometry of ``diagrams.world``), less a margin; the
-    PI's own integral action then closes the last ``PI_APPROACH_MARGIN`` into contact
-    and loads the tool to 10 N. The piezo slews there from 0 in the first ~50 ms.
+    the start position (from the geometry of ``diagrams.world``), less a margin, and
+    its force reference ramps: it sees ``Fn + F_hold(t)`` with F_hold = 10 N for
+    ``PI_HOLD_S`` (the piezo slews from 0 to the start set point meanwhile: error 0, no
+    wind-up) and then falling linearly to 0 over ``PI_RAMP_S``, i.e. a reference
+    ramping from 0 to 10 N (``TrajectorySource`` + ``Adder``, C++). The PI's integral
+    action closes the margin into contact and follows the ramp to 10 N. Measured on
+    the tests' flat workpiece: approach overshoot 3.2 N without the ramp, see
+    tests/test_force_control.py for it with the ramp.
 
 Logged (names as in teleop): every cell output port, ``display.forces``,
 ``piezo.command_voltage`` and ``controller.piezo_setpoint`` (m); for the DMP controller
@@ -42,11 +47,14 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Gain, LogVectorOutput, MatrixGain
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain, LogVectorOutput,
+                                        MatrixGain, TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.cell import make_cell
 from diagrams.teleop import UNITS as TELEOP_UNITS
 from models.dmp_database import DMPDatabase
+from models.force_metrics import TARGET_N
 from models.human_operator import FORCE_PER_METRE
 from models.piezo import bandwidth_hz
 from models.reaction_library import ReactionLibrary
@@ -68,6 +76,21 @@ LOADING_SPEED = 4e-4
 #: covers the tool's initial deflection-free contact error of the geometry (the surface
 #: grid, 10 µm) with margin, and the PI closes it in a few ms.
 PI_APPROACH_MARGIN = 20e-6
+#: s, the PI's force reference is held at 0 N this long (piezo slew to the start set
+#: point: 10-90 % rise time 16 ms, models/piezo.py, for up to ~0.5 mm; assumption 3x).
+PI_HOLD_S = 0.05
+#: s, then it ramps to the 10 N target over this time (assumption: ~10 closed-loop
+#: time constants of the default gains, 24 ms, so the PI follows it with ~0.2 N lag).
+PI_RAMP_S = 0.25
+#: s, shortest learnt time back to the band a replayed reaction may have. assumption: a
+#: human correction takes at least ~50 ms from its extremum back into the band (the
+#: segmentation's own spike limit, models/reaction_segments.DEFAULT_MIN_DURATION, and
+#: the ~0.1 s neuromuscular lag, field notes §4). Measured on the 9 simulated
+#: demonstrations (`deburr demos`, seed 0): half of the segments have a time to band of
+#: 1-14 ms (Fn wobbles back over the band edge right after a noise-confirmed "first
+#: extremum"); the §6.3 fastest-reaction rule picks exactly those, whose piezo motions
+#: are noise, and the controller then loses contact.
+MIN_TIME_TO_BAND = 0.05
 
 UNITS = dict(TELEOP_UNITS)
 UNITS.update({
@@ -113,8 +136,42 @@ def contact_setpoint(models) -> float:
     return float(max(0.0, p))
 
 
-def load_library(scenario) -> ReactionLibrary:
-    """The reaction library of a ``force_dmp`` scenario (ValueError naming the key)."""
+def usable_reactions(library: ReactionLibrary, min_time_to_band: float = MIN_TIME_TO_BAND,
+                     time_step: float = 1e-3) -> tuple:
+    """The reactions fit to replay on the cell, and how many were dropped for what.
+
+    Kept: time to band >= ``min_time_to_band`` (see ``MIN_TIME_TO_BAND``) and a piezo
+    motion that opposes the disturbance (the set point at the end of the learnt tau,
+    rolled out from Fn(0) = target + disturbance, has the opposite sign of the
+    disturbance: a burr (+) must retract the workpiece, a drop (-) advance it). A
+    reaction moving the piezo the other way was learnt from an excursion that the
+    surface, not the participant, brought back (measured: ~10 % of the demonstration
+    reactions). Returns (ReactionLibrary, {"kept", "too_fast", "wrong_direction"}).
+    """
+    keep, fast, wrong = [], 0, 0
+    for e in library.entries:
+        if e.time_to_band < min_time_to_band:
+            fast += 1
+            continue
+        n = max(1, int(round(e.dmp.tau / time_step)))
+        p_end = e.dmp.rollout(Fn0=library_target(e), F_set=TARGET_N, dt=time_step, n_steps=n)[2][-1]
+        if not np.sign(p_end) == -np.sign(e.disturbance):
+            wrong += 1
+            continue
+        keep.append(e)
+    return (ReactionLibrary(keep, library.tolerance),
+            {"kept": len(keep), "too_fast": fast, "wrong_direction": wrong})
+
+
+def library_target(entry) -> float:
+    """Fn (N) at the start of an entry's reaction: the target plus its disturbance."""
+    return TARGET_N + entry.disturbance
+
+
+def load_library(scenario, filter_reactions: bool = True) -> tuple:
+    """The reaction library of a ``force_dmp`` scenario, filtered by ``usable_reactions``
+    unless ``filter_reactions`` is False, and the filter's counts (ValueError naming the
+    key if the file is missing or nothing is left)."""
     c = scenario.controller
     path = Path(c.database)
     if not path.is_file():
@@ -122,11 +179,15 @@ def load_library(scenario) -> ReactionLibrary:
                          f"`deburr demos --db {c.database}` or `deburr learn`)")
     with DMPDatabase(path) as db:
         lib = ReactionLibrary.from_database(db, participant=c.participant or None)
+    counts = {"in_database": len(lib)}
+    if filter_reactions and len(lib):
+        lib, more = usable_reactions(lib, time_step=scenario.time_step_s)
+        counts.update(more)
     if len(lib) == 0:
         who = f" of participant {c.participant!r}" if c.participant else ""
-        raise ValueError(f"controller.database: {c.database!r} holds no complete force "
-                         f"reaction{who} to replay")
-    return lib
+        raise ValueError(f"controller.database: {c.database!r} holds no usable complete force "
+                         f"reaction{who} to replay ({counts})")
+    return lib, counts
 
 
 def pi_gains(scenario, models) -> tuple:
@@ -170,22 +231,32 @@ def build_force_control(scenario, library: ReactionLibrary | None = None) -> For
 
     info = {"kind": scenario.kind}
     if scenario.kind == "force_dmp":
-        lib = library if library is not None else load_library(scenario)
+        if library is not None:
+            lib, counts = library, {"in_database": len(library)}
+        else:
+            lib, counts = load_library(scenario)
         ctrl = ForceDmpController(lib, dt, approach=True, approach_speed=APPROACH_SPEED,
                                   loading_speed=LOADING_SPEED)
         ctrl_sys = b.AddNamedSystem("force_dmp", ctrl)
         b.Connect(fn_only.get_output_port(), ctrl_sys.GetInputPort("normal_force"))
         b.Connect(out("piezo.position_measured"), ctrl_sys.GetInputPort("piezo_position"))
-        info.update(reactions=len(lib), database=scenario.controller.database,
+        info.update(reactions=len(lib), library=counts, database=scenario.controller.database,
                     participant=scenario.controller.participant)
     else:
         kp, ki, source = pi_gains(scenario, m)
         s0 = max(0.0, contact_setpoint(m) - PI_APPROACH_MARGIN)
         ctrl_sys = b.AddNamedSystem("force_pi", make_force_pi(kp, ki, dt, initial_setpoint=s0))
         ctrl = ctrl_sys
-        b.Connect(fn_only.get_output_port(), ctrl_sys.GetInputPort("normal_force"))
+        hold = PiecewisePolynomial.FirstOrderHold(
+            [0.0, PI_HOLD_S, PI_HOLD_S + PI_RAMP_S], np.array([[TARGET_N, TARGET_N, 0.0]]))
+        ramp = b.AddNamedSystem("force_reference_ramp", TrajectorySource(hold))
+        fn_pi = b.AddNamedSystem("pi_force_input", Adder(2, 1))
+        b.Connect(fn_only.get_output_port(), fn_pi.get_input_port(0))
+        b.Connect(ramp.get_output_port(), fn_pi.get_input_port(1))
+        b.Connect(fn_pi.get_output_port(), ctrl_sys.GetInputPort("normal_force"))
         info.update(kp_m_per_N=kp, ki_m_per_Ns=ki, gains_from=source,
-                    initial_setpoint_m=s0)
+                    initial_setpoint_m=s0, reference_hold_s=PI_HOLD_S,
+                    reference_ramp_s=PI_RAMP_S)
     volts = b.AddNamedSystem("setpoint_to_volts", Gain(VOLTS_PER_METRE, 1))
     b.Connect(ctrl_sys.GetOutputPort("piezo_setpoint"), volts.get_input_port())
     b.Connect(volts.get_output_port(), port("piezo.command_voltage"))
