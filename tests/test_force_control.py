@@ -9,8 +9,9 @@ import pytest
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
-from diagrams.force_control import (PI_APPROACH_MARGIN, PI_HOLD_S, PI_RAMP_S, VOLTS_PER_METRE, build_force_control,
-                                    contact_setpoint, load_library, usable_reactions)
+from diagrams.force_control import (PI_APPROACH_MARGIN, PI_HOLD_S, PI_RAMP_S,
+                                    VOLTS_PER_METRE, build_force_control, contact_setpoint,
+                                    load_library, usable_reactions)
 from diagrams.scenario import load_scenario
 from models.dmp_database import DMPDatabase
 from models.force_metrics import BAND_N, CONTACT_N, TARGET_N
