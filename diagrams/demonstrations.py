@@ -107,13 +107,16 @@ def _run_one(job):
 
 def make_demonstrations(out_dir, db_path, participants=("p1", "p2", "p3"),
                         n_experiments: int = 3, duration_s: float = 30.0, seed: int = 0,
-                        base: str = "teleop_sine", jobs: int = 1, progress: bool = True) -> dict:
+                        base: str = "teleop_sine", jobs: int = 1, progress: bool = True,
+                        learn_options: dict | None = None) -> dict:
     """Run the demonstrations and learn them into ``db_path`` (module docstring).
 
     Returns {"out_dir", "db", "runs": [{"participant", "experiment", "recording",
     "burrs" (list of dicts), "outcome", "in_band_fraction", "first_contact_s",
     "wall_time_s"}], "learn": the ``learn_from_recordings`` summary}; also written to
-    ``out_dir/demonstrations.json``.
+    ``out_dir/demonstrations.json``. ``learn_options``: passed to
+    ``learn_from_recordings`` (segmentation options, e.g. ``{"hysteresis": 0.3}``;
+    default the models' defaults).
     """
     from diagrams.learn import learn_from_recordings
 
@@ -153,7 +156,8 @@ def make_demonstrations(out_dir, db_path, participants=("p1", "p2", "p3"),
                      "first_contact_s": summary["first_contact_s"],
                      "wall_time_s": summary["wall_time_s"]})
     Path(db_path).parent.mkdir(parents=True, exist_ok=True)
-    learned = learn_from_recordings([r["recording"] for r in runs], db_path)
+    learned = learn_from_recordings([r["recording"] for r in runs], db_path,
+                                    **(learn_options or {}))
     result = {"out_dir": str(out), "db": str(db_path), "participants": participants,
               "n_experiments": n_experiments, "duration_s": float(duration_s), "seed": seed,
               "runs": runs, "learn": learned}

@@ -91,6 +91,13 @@ PI_RAMP_S = 0.25
 #: extremum"); the §6.3 fastest-reaction rule picks exactly those, whose piezo motions
 #: are noise, and the controller then loses contact.
 MIN_TIME_TO_BAND = 0.05
+#: N, largest gap between a reaction's start force (its first confirmed extremum) and
+#: its peak for replay. The controller starts a reaction at the peak and scales it by
+#: (Fn(0) - target) (eq. 6.9, systems/force_dmp_controller.py), which assumes the
+#: segment starts at its extremum; one that starts short of its peak first moves the
+#: piezo with the rising force (measured: a +3.2 N reaction starting at 10.9 N drove Fn
+#: from 13 to 22 N). assumption: 0.2 N, 4x the segmentation's default hysteresis.
+MAX_START_GAP_N = 0.2
 
 UNITS = dict(TELEOP_UNITS)
 UNITS.update({
@@ -137,21 +144,27 @@ def contact_setpoint(models) -> float:
 
 
 def usable_reactions(library: ReactionLibrary, min_time_to_band: float = MIN_TIME_TO_BAND,
-                     time_step: float = 1e-3) -> tuple:
+                     time_step: float = 1e-3, max_start_gap: float = MAX_START_GAP_N) -> tuple:
     """The reactions fit to replay on the cell, and how many were dropped for what.
 
-    Kept: time to band >= ``min_time_to_band`` (see ``MIN_TIME_TO_BAND``) and a piezo
+    Kept: time to band >= ``min_time_to_band`` (see ``MIN_TIME_TO_BAND``), a start
+    within ``max_start_gap`` N of the peak (the DMP's Fn(0) vs target + disturbance,
+    ``MAX_START_GAP_N``) and a piezo
     motion that opposes the disturbance (the set point at the end of the learnt tau,
     rolled out from Fn(0) = target + disturbance, has the opposite sign of the
     disturbance: a burr (+) must retract the workpiece, a drop (-) advance it). A
     reaction moving the piezo the other way was learnt from an excursion that the
     surface, not the participant, brought back (measured: ~10 % of the demonstration
-    reactions). Returns (ReactionLibrary, {"kept", "too_fast", "wrong_direction"}).
+    reactions). Returns (ReactionLibrary, {"kept", "too_fast", "start_off_peak",
+    "wrong_direction"}).
     """
-    keep, fast, wrong = [], 0, 0
+    keep, fast, off, wrong = [], 0, 0, 0
     for e in library.entries:
         if e.time_to_band < min_time_to_band:
             fast += 1
+            continue
+        if abs(e.dmp.Fn0 - library_target(e)) > max_start_gap:
+            off += 1
             continue
         n = max(1, int(round(e.dmp.tau / time_step)))
         p_end = e.dmp.rollout(Fn0=library_target(e), F_set=TARGET_N, dt=time_step, n_steps=n)[2][-1]
@@ -160,7 +173,8 @@ def usable_reactions(library: ReactionLibrary, min_time_to_band: float = MIN_TIM
             continue
         keep.append(e)
     return (ReactionLibrary(keep, library.tolerance),
-            {"kept": len(keep), "too_fast": fast, "wrong_direction": wrong})
+            {"kept": len(keep), "too_fast": fast, "start_off_peak": off,
+             "wrong_direction": wrong})
 
 
 def library_target(entry) -> float:

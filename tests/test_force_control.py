@@ -127,7 +127,8 @@ def test_usable_reactions_filter(database):
     with DMPDatabase(database) as db:
         lib = ReactionLibrary.from_database(db)
     kept, counts = usable_reactions(lib)
-    assert counts == {"kept": len(lib), "too_fast": 0, "wrong_direction": 0}
+    # synthetic_record's reactions start at their peak (its docstring), return in 0.07-0.2 s
+    assert counts == {"kept": len(lib), "too_fast": 0, "start_off_peak": 0, "wrong_direction": 0}
     # a too-fast reaction and one moving the piezo with the disturbance are dropped
     e = lib.entries[0]
     fast = LibraryEntry(id=900, dmp=e.dmp, disturbance=e.disturbance, time_to_band=0.001,
@@ -140,7 +141,7 @@ def test_usable_reactions_filter(database):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         kept, counts = usable_reactions(ReactionLibrary(list(lib.entries) + [fast, wrong]))
-    assert counts == {"kept": len(lib), "too_fast": 1, "wrong_direction": 1}
+    assert counts == {"kept": len(lib), "too_fast": 1, "start_off_peak": 0, "wrong_direction": 1}
     assert 900 not in kept.ids and 901 not in kept.ids
     lib2, counts2 = load_library(_scenario("force_dmp", database))
     assert len(lib2) == len(lib) and counts2["in_database"] == len(lib)
