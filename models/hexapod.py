@@ -22,6 +22,7 @@ spare; combined extremes may exceed it and are refused, as on the real C-887.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,6 +157,40 @@ def make_inverse_kinematics(model: HexapodModel):
         return sqrt((vec * vec).sum(axis=1))
 
     return legs
+
+
+def ik_constants(model: HexapodModel) -> tuple[np.ndarray, np.ndarray]:
+    """(p_rel, offset), both (6, 3), of :func:`make_inverse_kinematics`, for :func:`ik_into`."""
+    c = np.asarray(model.pivot)
+    p_rel = platform_joints(model) - c
+    offset = c + np.array([0.0, 0.0, model.neutral_height]) - base_joints(model)
+    return np.ascontiguousarray(p_rel), np.ascontiguousarray(offset)
+
+
+def _ik_into(p_rel, offset, pose, out):
+    """Leg lengths of ``pose`` into ``out`` (6,), loop form of :func:`make_inverse_kinematics`
+    (compiled by numba when available)."""
+    x, y, z, u, v, w = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
+    cu, su, cv, sv = math.cos(u), math.sin(u), math.cos(v), math.sin(v)
+    cw, sw = math.cos(w), math.sin(w)
+    # R transposed, R = Rz(w) Ry(v) Rx(u)
+    r00, r01, r02 = cw * cv, sw * cv, -sv
+    r10, r11, r12 = cw * sv * su - sw * cu, sw * sv * su + cw * cu, cv * su
+    r20, r21, r22 = cw * sv * cu + sw * su, sw * sv * cu - cw * su, cv * cu
+    for i in range(6):
+        a, b, c = p_rel[i, 0], p_rel[i, 1], p_rel[i, 2]
+        e0 = a * r00 + b * r10 + c * r20 + offset[i, 0] + x
+        e1 = a * r01 + b * r11 + c * r21 + offset[i, 1] + y
+        e2 = a * r02 + b * r12 + c * r22 + offset[i, 2] + z
+        out[i] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+
+
+try:
+    from numba import njit as _njit
+
+    ik_into = _njit(cache=True, nogil=True)(_ik_into)
+except ImportError:  # pragma: no cover - numba is a dependency
+    ik_into = _ik_into
 
 
 def neutral_leg_length(model: HexapodModel) -> float:

@@ -44,6 +44,11 @@ from pathlib import Path
 
 import numpy as np
 
+try:  # the removal kernel is compiled when numba is available (a NumPy fallback otherwise)
+    from numba import njit as _njit
+except ImportError:  # pragma: no cover - numba is a dependency
+    _njit = None
+
 DATA = Path(__file__).parent / "data"
 DY_DEFAULT = 10e-6  # m, see module docstring
 R_TOOL = 2e-3  # m, thesis §6.2: 4 mm diameter tool
@@ -96,6 +101,128 @@ def _circle_table(dy: float, r: float, q: int, margin: int) -> tuple[np.ndarray,
         u = (np.arange(2 * k0 + 1)[None, :] - k0 - np.arange(q + 1)[:, None] / q) * dy
         _TABLES[key] = (r - np.sqrt(np.maximum(r * r - u * u, 0.0)), k0)
     return _TABLES[key]
+
+
+def _cut_kernel_py(h, table, k0, nq, y0, dy, r, eps, yc_up, zc_up, yc_btm, zc_btm, hmax, probe):
+    """Loop form of :meth:`CircleCutter.cut` (compiled by numba; same operations, same order).
+
+    Returns ``(d_up, d_btm, area, interference_up, interference_btm)``; the interference is
+    ``-inf`` when the tool is out of reach or ``probe`` is False. ``h`` is clipped in
+    place unless ``probe``.
+    """
+    neg = -math.inf
+    zlow = zc_up if zc_up < zc_btm else zc_btm
+    reach = hmax + eps - zlow
+    if not reach > 0.0:
+        return 0.0, 0.0, 0.0, neg, neg
+    w = r if reach >= r else math.sqrt(reach * (2.0 * r - reach))
+    if yc_up < yc_btm:
+        ya, yb = yc_up, yc_btm
+    else:
+        ya, yb = yc_btm, yc_up
+    n = h.shape[1]
+    i0 = int(math.ceil((ya - w - y0) / dy)) - 1
+    i1 = int(math.floor((yb + w - y0) / dy)) + 2
+    if i0 < 0:
+        i0 = 0
+    if i1 > n:
+        i1 = n
+    nw = i1 - i0
+    if nw < 2:
+        return 0.0, 0.0, 0.0, neg, neg
+    c = np.empty((2, nw))
+    ntab = table.shape[1]
+    ics = np.empty(2, dtype=np.int64)
+    for j in range(2):
+        yc = yc_up if j == 0 else yc_btm
+        zc = zc_up if j == 0 else zc_btm
+        s = (yc - y0) / dy
+        ic = int(math.floor(s))
+        q = int((s - ic) * nq + 0.5)
+        if q == nq:
+            ic += 1
+            q = 0
+        k = i0 - ic + k0
+        if 0 <= k and k + nw <= ntab:
+            for i in range(nw):
+                c[j, i] = table[q, k + i] + zc
+        else:
+            for i in range(nw):
+                u = (y0 + dy * (i0 + i)) - yc
+                c[j, i] = zc + r - math.sqrt(max(r * r - u * u, 0.0))
+        ics[j] = ic - i0
+    iu = neg
+    ib = neg
+    if probe:
+        for i in range(nw):
+            du = h[0, i0 + i] - c[0, i]
+            if du > iu:
+                iu = du
+            db = h[1, i0 + i] - c[1, i]
+            if db > ib:
+                ib = db
+    # Lowest circle point in contact: the cells around the centre when the bottom
+    # touches; otherwise a full masked minimum.
+    cmin0 = math.inf
+    cmin1 = math.inf
+    fast = True
+    for j in range(2):
+        ic = ics[j]
+        v = math.inf
+        if 0 <= ic < nw and h[j, i0 + ic] - c[j, ic] > -eps:
+            v = c[j, ic]
+        if 0 <= ic + 1 < nw and h[j, i0 + ic + 1] - c[j, ic + 1] > -eps:
+            ck = c[j, ic + 1]
+            if ck < v:
+                v = ck
+        if v == math.inf:
+            fast = False
+        if j == 0:
+            cmin0 = v
+        else:
+            cmin1 = v
+    if not fast:
+        cmin0 = math.inf
+        cmin1 = math.inf
+        anym = False
+        for i in range(nw):
+            if h[0, i0 + i] - c[0, i] > -eps:
+                anym = True
+                if c[0, i] < cmin0:
+                    cmin0 = c[0, i]
+            if h[1, i0 + i] - c[1, i] > -eps:
+                anym = True
+                if c[1, i] < cmin1:
+                    cmin1 = c[1, i]
+        if not anym:
+            return 0.0, 0.0, 0.0, iu, ib
+    hm0 = neg
+    hm1 = neg
+    area = 0.0
+    for j in range(2):
+        hm = neg
+        for i in range(nw):
+            hv = h[j, i0 + i]
+            cv = c[j, i]
+            d = hv - cv
+            if d > -eps and hv > hm:
+                hm = hv
+            if d > 0.0:
+                area += d
+                if not probe:
+                    h[j, i0 + i] = cv
+        if j == 0:
+            hm0 = hm
+        else:
+            hm1 = hm
+    d_up = hm0 - cmin0
+    d_btm = hm1 - cmin1
+    return (d_up if d_up > 0.0 else 0.0), (d_btm if d_btm > 0.0 else 0.0), area * dy, iu, ib
+
+
+#: compiled removal kernel (None without numba): same results as the NumPy path of
+#: :meth:`CircleCutter.cut` up to the summation order of the area
+cut_kernel = _njit(cache=True, nogil=True)(_cut_kernel_py) if _njit is not None else None
 
 
 class CircleCutter:
@@ -155,6 +282,17 @@ class CircleCutter:
         ``hmax`` must bound ``h`` from above (it only limits the window); ``yc_j``, ``zc_j``
         are the lowest point of the circle of line j. The area is summed over both lines.
         """
+        if cut_kernel is not None:  # compiled loop form (~1 µs instead of ~40 µs of NumPy calls)
+            d_up, d_btm, area, iu, ib = cut_kernel(
+                h, self._table, self._k0, self.SUBCELLS, self.y0, self.dy, self.r,
+                self.contact_band, yc_up, zc_up, yc_btm, zc_btm, hmax, probe)
+            self.interference = [iu, ib]
+            return d_up, d_btm, area
+        return self.cut_numpy(h, yc_up, zc_up, yc_btm, zc_btm, hmax, probe)
+
+    def cut_numpy(self, h: np.ndarray, yc_up: float, zc_up: float, yc_btm: float, zc_btm: float,
+                  hmax: float, probe: bool = False) -> tuple[float, float, float]:
+        """The NumPy implementation of :meth:`cut` (the fallback without numba)."""
         r = self.r
         eps = self.contact_band
         zlow = zc_up if zc_up < zc_btm else zc_btm

@@ -25,6 +25,30 @@ from models import ft_sensor as ft
 _BLOCK = 1024
 
 
+def _sample(W, u, block, i, lim, wrench, status):
+    """wrench <- clip(W u + block[i]) at the range, status <- 1 if any axis saturated."""
+    u0 = u[0]
+    u1 = u[1]
+    saturated = False
+    for j in range(6):
+        r = W[j, 0] * u0 + W[j, 1] * u1 + block[i, j]
+        wrench[j] = r
+        if abs(r) > lim[j]:
+            saturated = True
+    if saturated:  # rare
+        for j in range(6):
+            wrench[j] = min(max(wrench[j], -lim[j]), lim[j])
+    status[0] = 1.0 if saturated else 0.0
+
+
+try:
+    from numba import njit as _njit
+
+    _sample = _njit(cache=True, nogil=True)(_sample)
+except ImportError:  # pragma: no cover - numba is a dependency
+    pass
+
+
 class FtSensor(LeafSystem):
     """Sampled ATI Gamma SI-130-10 (see module docstring for ports)."""
 
@@ -39,10 +63,10 @@ class FtSensor(LeafSystem):
         self._model = model
         self._time_step = float(time_step)
         self._seed = int(seed)
-        self._W = ft.wrench_matrix(model)
+        self._W = np.ascontiguousarray(ft.wrench_matrix(model), dtype=float)
         self._bias = np.asarray(model.bias)
         self._std = model.noise_std
-        self._lim = model.ranges
+        self._lim = np.ascontiguousarray(model.ranges, dtype=float)
         self._block_index = -1
         self._block = None
 
@@ -75,10 +99,6 @@ class FtSensor(LeafSystem):
 
     def _update(self, context, discrete_state):
         b, i = divmod(int(round(context.get_time() / self._time_step)), _BLOCK)
-        raw = self._W @ self._u.Eval(context) + self._noise_block(b)[i]
-        if (np.abs(raw) > self._lim).any():  # rare: saturated
-            discrete_state.get_mutable_vector(0).SetFromVector(np.clip(raw, -self._lim, self._lim))
-            discrete_state.get_mutable_vector(1).SetAtIndex(0, 1.0)
-        else:
-            discrete_state.get_mutable_vector(0).SetFromVector(raw)
-            discrete_state.get_mutable_vector(1).SetAtIndex(0, 0.0)
+        block = self._block if b == self._block_index else self._noise_block(b)
+        _sample(self._W, self._u.Eval(context), block, i, self._lim,
+                discrete_state.get_mutable_value(0), discrete_state.get_mutable_value(1))

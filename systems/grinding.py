@@ -60,7 +60,184 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from models import grinding_force as gf
+from models import surface as _sf
+from models import tool_compliance as _tc
 from models.surface import GrindingGeometry, TwoLineSurface
+
+if _sf.cut_kernel is not None:
+    from numba import njit as _njit
+else:  # pragma: no cover - numba is a dependency
+    _njit = None
+
+
+def _force_fn(depth, feed, omega, fp):
+    """Fn of GrindingForceModel.forces (same operations; ``fp`` from :func:`_force_params`)."""
+    if not depth > 0.0 or feed == 0.0:
+        return 0.0
+    if feed < 0.0:
+        feed = -feed
+    if omega < fp[8]:
+        omega = fp[8]
+    return (fp[0] * depth / (depth + fp[1]) * feed / (feed + fp[2])
+            + fp[3] * (depth * fp[4]) ** fp[5] * (feed * fp[6] / omega) ** fp[7])
+
+
+def _force_params(m: gf.GrindingForceModel) -> np.ndarray:
+    return np.array([m._a, m.rub_depth, m.feed_gate, m._k, m._inv_dref, m.depth_exponent,
+                     m._q_scale, m.ratio_exponent, m.omega_min, m.ft_over_fn])
+
+
+def _tool_dz(fn, ft, tp):
+    """(dz_up, dz_btm) of ToolComplianceModel.deflection (``tp`` from :func:`_tool_params`)."""
+    f = math.hypot(fn, ft)
+    if f == 0.0:
+        return 0.0, 0.0
+    c = tp[0] * math.tanh(f / tp[1]) / f
+    return fn * (c * tp[2] + tp[4]), fn * (c * tp[3] + tp[5])
+
+
+def _tool_params(m: _tc.ToolComplianceModel) -> np.ndarray:
+    return np.array([m.theta_c, m.f_s, m.x_up, m.x_btm, m._g_up, m._g_btm])
+
+
+def _contact_rhs(fn, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm, hard, kc,
+                 v, omega, fp, tp):
+    """Force the contact carries at fn: min(cutting law, elastic cap) (see _contact_update)."""
+    dzu, dzb = _tool_dz(fn, fn * ratio, tp)
+    s0 = (fn0 - fn) * c
+    su = s0 - (dzu - dz_up0)
+    sb = s0 - (dzb - dz_btm0)
+    iu = i_up + su
+    ib = i_btm + sb
+    delta = 0.5 * ((iu if iu > 0.0 else 0.0) + (ib if ib > 0.0 else 0.0))
+    if delta <= 0.0:
+        return 0.0
+    du = D_up + su
+    db = D_btm + sb
+    dm = 0.5 * ((du if du > 0.0 else 0.0) + (db if db > 0.0 else 0.0))
+    fc = hard * _force_fn(dm, v, omega, fp)
+    fe = kc * delta
+    return fc if fc < fe else fe
+
+
+def _contact_step(field, K, table, hardness, y_tool, z_tool, p_in, dz_up0, dz_btm0, omega):
+    """Loop form of GrindingProcess._update + _contact_update (compiled by numba): feed from
+    the tail of ``field``, probe, solve the balance, cut; ``K`` from
+    GrindingProcess._kernel_constants.
+
+    Updates the height field and the tail of ``field`` in place; returns
+    ``(changed, fn, ft, d_up, d_btm, v, area)``, ``changed`` = 1 (forces) | 2 (depths) |
+    4 (feed) for the output groups whose value changed.
+    """
+    n2 = field.shape[0] - 8
+    y_prev = field[n2]
+    has_prev = field[n2 + 1]
+    hbound = field[n2 + 2]
+    fn0 = field[n2 + 3]
+    d_up0 = field[n2 + 4]
+    d_btm0 = field[n2 + 5]
+    v0 = field[n2 + 6]
+    v = (y_tool - y_prev) / K[9] if has_prev != 0.0 else 0.0
+    yw = y_tool - K[10]
+    fn, ft, d_up, d_btm, area = _contact_kernel(
+        field, n2, table, int(K[0]), int(K[1]), K[2], K[3], K[4], K[5], hardness, K[11:21],
+        K[21:27], K[6], K[7], K[8], yw, z_tool, p_in, dz_up0, dz_btm0, omega, v, y_tool,
+        hbound, fn0)
+    changed = 0
+    if fn != fn0:
+        changed |= 1
+    if d_up != d_up0 or d_btm != d_btm0:
+        changed |= 2
+    if v != v0:
+        changed |= 4
+    return changed, fn, ft, d_up, d_btm, v, area
+
+
+def _contact_kernel(field, n2, table, k0, nq, gy0, gdy, r, eps, hardness,
+                    fp, tp, c, kc, z_wp0, yw, z_tool, p_in, dz_up0, dz_btm0, omega, v, y_tool,
+                    hbound, fn0):
+    """Probe, solve, cut (GrindingProcess._contact_update on floats).
+
+    Updates the height field and the tail of ``field`` in place; returns
+    ``(fn, ft, d_up, d_btm, area)``.
+    """
+    h = field[:n2].reshape(2, n2 // 2)
+    zb = z_wp0 + p_in
+    D_up, D_btm, _a, i_up, i_btm = cut_kernel(h, table, k0, nq, gy0, gdy, r, eps, yw,
+                                              z_tool + dz_up0 - zb, yw, z_tool + dz_btm0 - zb,
+                                              hbound, True)
+    if i_up > D_up:
+        D_up = i_up
+    if i_btm > D_btm:
+        D_btm = i_btm
+    ratio = fp[9]
+    n = n2 // 2
+    ih = int(round((yw - gy0) / gdy))
+    hard = hardness[min(max(ih, 0), n - 1)]
+    hi = _contact_rhs(0.0, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm, hard, kc,
+                      v, omega, fp, tp)
+    fn = 0.0
+    if hi > 0.0:  # Illinois regula falsi (see _contact_update)
+        a, fa = 0.0, -hi
+        b = hi
+        fb = b - _contact_rhs(b, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm, hard,
+                              kc, v, omega, fp, tp)
+        side = 0
+        for _ in range(40):
+            if fb == 0.0 or b - a < 1e-7:
+                break
+            x = (a * fb - b * fa) / (fb - fa)
+            fx = x - _contact_rhs(x, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm,
+                                  hard, kc, v, omega, fp, tp)
+            if fx > 0.0:
+                b, fb = x, fx
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = x, fx
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+            if abs(fx) < 1e-7:
+                b = x
+                break
+        fn = b if abs(fb) <= abs(fa) else a
+        rf = _contact_rhs(fn, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm, hard,
+                          kc, v, omega, fp, tp)
+        if abs(fn - rf) > 1e-6:
+            fn = rf
+    dzu, dzb = _tool_dz(fn, fn * ratio, tp)
+    s0 = (fn0 - fn) * c
+    su = s0 - (dzu - dz_up0)
+    sb = s0 - (dzb - dz_btm0)
+    d_up = max(D_up + su, 0.0) if i_up + su > 0.0 else 0.0
+    d_btm = max(D_btm + sb, 0.0) if i_btm + sb > 0.0 else 0.0
+    p = p_in + (fn0 - fn) * c
+    zb = z_wp0 + p
+    e = fn / kc
+    _d0, _d1, area, _i0, _i1 = cut_kernel(h, table, k0, nq, gy0, gdy, r, eps, yw,
+                                          z_tool + dzu - zb + e, yw, z_tool + dzb - zb + e,
+                                          hbound, False)
+    field[n2] = y_tool
+    field[n2 + 1] = 1.0
+    field[n2 + 3] = fn
+    field[n2 + 4] = d_up
+    field[n2 + 5] = d_btm
+    field[n2 + 6] = v
+    field[n2 + 7] = p
+    return fn, fn * ratio, d_up, d_btm, area
+
+
+if _njit is not None:
+    cut_kernel = _sf.cut_kernel
+    _force_fn = _njit(cache=True, nogil=True)(_force_fn)
+    _tool_dz = _njit(cache=True, nogil=True)(_tool_dz)
+    _contact_rhs = _njit(cache=True, nogil=True)(_contact_rhs)
+    _contact_kernel = _njit(cache=True, nogil=True)(_contact_kernel)
+    contact_step = _njit(cache=True, nogil=True)(_contact_step)
+else:  # pragma: no cover
+    contact_step = None
 
 
 class GrindingProcess(LeafSystem):
@@ -111,6 +288,14 @@ class GrindingProcess(LeafSystem):
         self._y0 = surface.y0
         # Scratch buffers only (no state): shared by all contexts of this system.
         self._cutter = surface.make_cutter(geometry.r_tool)
+        # the compiled contact step (same arithmetic as _contact_update) serves the plain
+        # models; a subclass with its own force law or deflection takes the Python path
+        self._compiled = (contact_step is not None and self._k_contact > 0.0
+                          and type(force_model) is gf.GrindingForceModel
+                          and type(tool_model) is _tc.ToolComplianceModel)
+        if self._compiled:
+            self._K, self._table = self._kernel_constants(force_model, tool_model)
+            self._hardness_arr = hardness.copy()
 
         self._u_tool = self.DeclareVectorInputPort("tool_position", 2)
         self._u_wp = self.DeclareVectorInputPort("workpiece_position", 1)
@@ -129,6 +314,14 @@ class GrindingProcess(LeafSystem):
         self.DeclareStateOutputPort("depth_of_cut", self._s_depth)
         self.DeclareStateOutputPort("feed_rate", self._s_feed)
         self.DeclareStateOutputPort("material_removed", self._s_removed)
+
+    def _kernel_constants(self, force_model, tool_model):
+        cut = self._cutter
+        K = np.concatenate([
+            [cut._k0, cut.SUBCELLS, cut.y0, cut.dy, cut.r, cut.contact_band, self._c_support,
+             self._k_contact, self._geometry.z_wp0, self._dt, self._geometry.y_wp0],
+            _force_params(force_model), _tool_params(tool_model)])
+        return K, cut._table
 
     @property
     def geometry(self) -> GrindingGeometry:
@@ -289,8 +482,25 @@ class GrindingProcess(LeafSystem):
         p = self._u_wp.Eval(context).item()
         dz_up, dz_btm, dy_up, dy_btm = self._u_defl.Eval(context).tolist()
         omega = self._u_spin.Eval(context).item()
-        n2 = 2 * self._n
         field = dstate.get_mutable_value(4)
+        if self._compiled:
+            changed, fn, ft, d_up, d_btm, v, area = contact_step(
+                field, self._K, self._table, self._hardness_arr, y_tool, z_tool, p, dz_up,
+                dz_btm, omega)
+            if changed & 1:
+                x = dstate.get_mutable_value(0)
+                x[0] = fn
+                x[1] = ft
+            if changed & 2:
+                x = dstate.get_mutable_value(1)
+                x[0] = d_up
+                x[1] = d_btm
+            if changed & 4:
+                dstate.get_mutable_value(2)[0] = v
+            if area:
+                dstate.get_mutable_value(3)[0] += area
+            return
+        n2 = 2 * self._n
         # Tail: memory of the feed and copies of the outputs, so that unchanged output
         # groups need no write (each state access is a ~1 µs binding call).
         y_prev, has_prev, hbound, fn0, d_up0, d_btm0, v0, p0 = field[n2:].tolist()

@@ -28,6 +28,64 @@ STATUS_REFUSED = 2
 _log = logging.getLogger(__name__)
 
 
+def _move(target, pose, legs, refused, vmax_dt, wmax_dt, p_rel, offset):
+    """One tick of the straight-line move (hx.step_toward on floats) with the leg lengths,
+    written into ``pose`` and ``legs`` in place; returns the new status."""
+    d0 = target[0] - pose[0]
+    d1 = target[1] - pose[1]
+    d2 = target[2] - pose[2]
+    d3 = target[3] - pose[3]
+    d4 = target[4] - pose[4]
+    d5 = target[5] - pose[5]
+    if d0 == 0.0 and d1 == 0.0 and d2 == 0.0 and d3 == 0.0 and d4 == 0.0 and d5 == 0.0:
+        return STATUS_REFUSED if refused else STATUS_ON_TARGET
+    dist_t = (d0 * d0 + d1 * d1 + d2 * d2) ** 0.5
+    dist_r = (d3 * d3 + d4 * d4 + d5 * d5) ** 0.5
+    frac = 1.0
+    if dist_t > 0.0:
+        frac = min(frac, vmax_dt / dist_t)
+    if dist_r > 0.0:
+        frac = min(frac, wmax_dt / dist_r)
+    arrived = frac >= 1.0
+    if arrived:
+        for i in range(6):
+            pose[i] = target[i]
+    else:
+        pose[0] += frac * d0
+        pose[1] += frac * d1
+        pose[2] += frac * d2
+        pose[3] += frac * d3
+        pose[4] += frac * d4
+        pose[5] += frac * d5
+    ik_into(p_rel, offset, pose, legs)
+    if refused:
+        return STATUS_REFUSED
+    return STATUS_ON_TARGET if arrived else STATUS_MOVING
+
+
+def _tick(cmd, memory, pose, legs, vmax_dt, wmax_dt, p_rel, offset):
+    """The update for an unchanged command: -1 if the command changed (validate in Python),
+    else the new status (pose and legs written in place while moving)."""
+    for i in range(6):
+        if not cmd[i] == memory[6 + i]:
+            return -1
+    status = memory[12]
+    if status == STATUS_ON_TARGET:
+        return STATUS_ON_TARGET  # holding: nothing to update
+    return _move(memory[:6], pose, legs, status == STATUS_REFUSED, vmax_dt, wmax_dt, p_rel,
+                 offset)
+
+
+try:
+    from numba import njit as _njit
+
+    ik_into = hx.ik_into
+    _move = _njit(cache=True, nogil=True)(_move)
+    _tick = _njit(cache=True, nogil=True)(_tick)
+except ImportError:  # pragma: no cover - numba is a dependency
+    ik_into = hx.ik_into
+
+
 class Hexapod(LeafSystem):
     """Velocity-limited Stewart platform (see module docstring for ports)."""
 
@@ -45,6 +103,7 @@ class Hexapod(LeafSystem):
         self._model = model
         self._dt = float(time_step)
         self._ik = hx.make_inverse_kinematics(model)
+        self._p_rel, self._offset = hx.ik_constants(model)
         self._vmax_dt = model.max_velocity * self._dt
         self._wmax_dt = model.max_angular_velocity * self._dt
         self._u = self.DeclareVectorInputPort("pose_command", 6)
@@ -61,43 +120,28 @@ class Hexapod(LeafSystem):
 
     def _update(self, context, discrete_state):
         cmd = self._u.Eval(context)
-        memory = context.get_discrete_state(self._memory).get_value()
+        # the update buffer is pre-filled with the current state: read and write it in place
+        memory = discrete_state.get_mutable_value(3)
+        pose = discrete_state.get_mutable_value(0)
+        legs = discrete_state.get_mutable_value(1)
         status = memory[12]
-        target = memory[:6]
-        changed = not np.array_equal(cmd, memory[6:12])
-        if not changed and status == STATUS_ON_TARGET:
-            return  # holding: nothing to update (the discrete state is pre-filled)
-        if changed:  # validate only a changed command
+        new_status = _tick(cmd, memory, pose, legs, self._vmax_dt, self._wmax_dt, self._p_rel,
+                           self._offset)
+        if new_status < 0:  # the command changed: validate it (rare)
             refused = False
+            target = memory[:6].copy()
             try:
                 hx.check_pose(self._model, cmd)
                 target = np.array(cmd)
             except ValueError as e:
                 refused = True
                 _log.warning("hexapod command refused: %s", e)
-        else:
-            refused = status == STATUS_REFUSED
-        pose = context.get_discrete_state(self._pose).get_value()
-        d = target - pose
-        if not d.any():
-            new_status = STATUS_REFUSED if refused else STATUS_ON_TARGET
-        else:
-            # hx.step_toward, inlined on floats (this runs every tick of a feed move)
-            dx, dy, dz, du, dv, dw = d.tolist()
-            dist_t = (dx * dx + dy * dy + dz * dz) ** 0.5
-            dist_r = (du * du + dv * dv + dw * dw) ** 0.5
-            frac = 1.0
-            if dist_t > 0.0:
-                frac = min(frac, self._vmax_dt / dist_t)
-            if dist_r > 0.0:
-                frac = min(frac, self._wmax_dt / dist_r)
-            arrived = frac >= 1.0
-            new_pose = np.array(target) if arrived else pose + frac * d
-            discrete_state.get_mutable_vector(self._pose).SetFromVector(new_pose)
-            discrete_state.get_mutable_vector(self._legs).SetFromVector(self._ik(new_pose))
-            new_status = STATUS_REFUSED if refused else (STATUS_ON_TARGET if arrived else STATUS_MOVING)
-        if changed or new_status != status:
-            discrete_state.get_mutable_vector(self._memory).SetFromVector(
-                np.concatenate([target, cmd, [float(new_status)]]))
+            new_status = _move(target, pose, legs, refused, self._vmax_dt, self._wmax_dt,
+                               self._p_rel, self._offset)
+            memory[:6] = target
+            memory[6:12] = cmd
+            memory[12] = new_status
+        elif new_status != status:
+            memory[12] = new_status
         if new_status != status:
-            discrete_state.get_mutable_vector(self._status).SetAtIndex(0, float(new_status))
+            discrete_state.get_mutable_value(2)[0] = float(new_status)

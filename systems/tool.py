@@ -11,27 +11,79 @@ than 1 ms; the default τ = 2 ms is a numerical regularisation that keeps the ex
 force/depth/deflection loop contracting at first contact (see TAU_TOOL), and the steady
 state does not depend on it. Being a state output, ``deflection`` breaks the algebraic
 loop with systems/grinding.py (field notes §2, §5).
+
+``ToolCompliance`` is one C++ ``SymbolicVectorSystem`` (discrete, state = deflection)
+inside a Diagram that keeps the port names (~3 µs per step instead of ~8 µs for a Python
+update); :class:`PythonToolCompliance` is the Python reference with the same ports and
+the same samples (up to rounding).
 """
 from __future__ import annotations
 
 import math
 
-from pydrake.systems.framework import LeafSystem
+from pydrake.symbolic import Variable, if_then_else, sqrt, tanh
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import SymbolicVectorSystem
 
 from models import tool_compliance as tc
 
 
-class ToolCompliance(LeafSystem):
-    """Holder clearance + bending of the cBN tool, lagged (see module docstring)."""
+def _check(model, time_step):
+    model = tc.DEFAULT_MODEL if model is None else model
+    if not isinstance(model, tc.ToolComplianceModel):
+        raise ValueError(f"model must be a ToolComplianceModel, got {type(model).__name__}")
+    if not (math.isfinite(time_step) and time_step > 0):
+        raise ValueError(f"time_step must be > 0 s, got {time_step!r}")
+    return model
+
+
+class ToolCompliance(Diagram):
+    """Holder clearance + bending of the cBN tool, lagged (see module docstring); C++."""
 
     def __init__(self, model: tc.ToolComplianceModel | None = None, time_step: float = 1e-3,
                  tau: float = tc.TAU_TOOL):
         super().__init__()
-        model = tc.DEFAULT_MODEL if model is None else model
-        if not isinstance(model, tc.ToolComplianceModel):
-            raise ValueError(f"model must be a ToolComplianceModel, got {type(model).__name__}")
-        if not (math.isfinite(time_step) and time_step > 0):
-            raise ValueError(f"time_step must be > 0 s, got {time_step!r}")
+        model = _check(model, time_step)
+        self._model = model
+        self._alpha = a = tc.lag_factor(time_step, tau)
+        self._time_step = float(time_step)
+        fn, ft = Variable("fn"), Variable("ft")
+        x = [Variable(f"x{i}") for i in range(4)]
+        # models/tool_compliance.py ToolComplianceModel.deflection, symbolically
+        f = sqrt(fn * fn + ft * ft)
+        c = if_then_else(f > 0.0, model.theta_c * tanh(f / model.f_s) / f, 0.0)
+        k_up = c * model.x_up + model._g_up
+        k_btm = c * model.x_btm + model._g_btm
+        target = [fn * k_up, fn * k_btm, -ft * k_up, -ft * k_btm]
+        if a == 1.0:
+            step = target
+        else:
+            step = [x[i] + a * (target[i] - x[i]) for i in range(4)]
+        b = DiagramBuilder()
+        lag = b.AddNamedSystem("lag", SymbolicVectorSystem(
+            state=x, input=[fn, ft], dynamics=step, output=x, time_period=self._time_step))
+        b.ExportInput(lag.get_input_port(0), "forces")
+        b.ExportOutput(lag.get_output_port(0), "deflection")
+        b.BuildInto(self)
+        self.set_name("tool")
+
+    @property
+    def model(self) -> tc.ToolComplianceModel:
+        return self._model
+
+    @property
+    def alpha(self) -> float:
+        """Lag factor per tick, 1 - exp(-dt/τ)."""
+        return self._alpha
+
+
+class PythonToolCompliance(LeafSystem):
+    """Python reference of :class:`ToolCompliance` (same ports and samples)."""
+
+    def __init__(self, model: tc.ToolComplianceModel | None = None, time_step: float = 1e-3,
+                 tau: float = tc.TAU_TOOL):
+        super().__init__()
+        model = _check(model, time_step)
         self._model = model
         self._alpha = tc.lag_factor(time_step, tau)
         self._time_step = float(time_step)

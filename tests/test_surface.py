@@ -125,3 +125,28 @@ def test_resample_and_constructor_validation():
         TwoLineSurface.flat(1e-3, dy=0.0)
     v = s.flat_vector()
     assert np.array_equal(TwoLineSurface.from_flat_vector(v).heights, s.heights)
+
+
+def test_compiled_kernel_matches_numpy_path():
+    from models import surface as sf
+
+    if sf.cut_kernel is None:
+        pytest.skip("numba not installed")
+    rng = np.random.default_rng(7)
+    for trial in range(200):
+        y = np.arange(600) * 1e-5
+        base = 1e-3 + 2e-4 * np.sin(2 * np.pi * y / rng.uniform(1e-3, 8e-3))
+        h = np.stack([base, base + rng.uniform(-5e-5, 5e-5)]) + rng.normal(0, 3e-6, (2, 600))
+        yc = rng.uniform(-2.5e-3, 8.5e-3)  # also near and beyond the ends of the grid
+        zc = h.max() - rng.uniform(-5e-5, 4e-4)
+        args = (yc, zc + rng.uniform(0, 3e-5), yc - rng.uniform(-3e-5, 3e-5),
+                zc + rng.uniform(-2e-5, 8e-5), h.max())
+        for probe in (True, False):
+            a, b = CircleCutter(600, 1e-5, 0.0, R), CircleCutter(600, 1e-5, 0.0, R)
+            h1, h2 = h.copy(), h.copy()
+            r1 = a.cut(h1, *args, probe=probe)
+            r2 = b.cut_numpy(h2, *args, probe=probe)
+            assert r1[:2] == r2[:2], trial
+            assert r1[2] == pytest.approx(r2[2], rel=1e-12, abs=1e-24)
+            assert a.interference == b.interference
+            assert np.array_equal(h1, h2)
