@@ -25,7 +25,7 @@ from __future__ import annotations
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplexer, LinearSystem,
-                                        MatrixGain, Multiplexer, PassThrough, RandomSource,
+                                        MatrixGain, Multiplexer, RandomSource,
                                         Saturation)
 
 from models import piezo as pz
@@ -52,13 +52,14 @@ def make_piezo(model: pz.PiezoModel, time_step: float = 1e-3):
     b.Connect(noise.get_output_port(0), mux.get_input_port(1))
     b.Connect(amp.get_output_port(), mux.get_input_port(2))
     b.Connect(mux.get_output_port(0), servo.get_input_port())
-    force_in = b.AddNamedSystem("external_force", PassThrough(1))
-    b.Connect(force_in.get_output_port(), mux.get_input_port(3))
+    b.ExportInput(cmd_limit.get_input_port(), "command_voltage")
+    # the exported input feeds the servo and (quasi-static) the compliance gain directly
+    b.ExportInput(mux.get_input_port(3), "external_force")
     if model.force_response == "quasi_static":
         # x = x_V + F/k reaches the outputs directly (models/piezo.py, force_feedthrough)
         gain = b.AddNamedSystem("force_compliance", MatrixGain(pz.force_feedthrough(model)[:, None]))
         total = b.AddNamedSystem("servo_sum", Adder(2, 3))
-        b.Connect(force_in.get_output_port(), gain.get_input_port())
+        b.ConnectInput("external_force", gain.get_input_port())
         b.Connect(servo.get_output_port(), total.get_input_port(0))
         b.Connect(gain.get_output_port(), total.get_input_port(1))
         b.Connect(total.get_output_port(), demux.get_input_port(0))
@@ -66,8 +67,6 @@ def make_piezo(model: pz.PiezoModel, time_step: float = 1e-3):
         b.Connect(servo.get_output_port(), demux.get_input_port(0))
     b.Connect(demux.get_output_port(2), amp.get_input_port())
 
-    b.ExportInput(cmd_limit.get_input_port(), "command_voltage")
-    b.ExportInput(force_in.get_input_port(), "external_force")
     b.ExportOutput(demux.get_output_port(1), "position_measured")
     b.ExportOutput(demux.get_output_port(0), "position")
     b.ExportOutput(amp.get_output_port(), "amplifier_voltage")
