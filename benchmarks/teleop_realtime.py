@@ -28,6 +28,29 @@ def count_leaves(diagram) -> int:
     return n
 
 
+def python_parts():
+    """Wrap the update callbacks of the cell's Python systems with wall-clock accumulators
+    (call before building the diagram); returns the dict {class name: seconds}."""
+    from systems.ft_sensor import FtSensor
+    from systems.grinding import GrindingProcess
+    from systems.hexapod import Hexapod
+
+    acc = {}
+    for cls in (GrindingProcess, Hexapod, FtSensor):
+        if getattr(cls._update, "_timed", False):
+            continue
+        acc[cls.__name__] = 0.0
+
+        def timed(self, context, state, _f=cls._update, _n=cls.__name__):
+            t0 = time.perf_counter()
+            _f(self, context, state)
+            acc[_n] += time.perf_counter() - t0
+
+        timed._timed = True
+        cls._update = timed
+    return acc
+
+
 def time_sim(diagram, seconds, seed=0):
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
@@ -53,7 +76,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--parts", action="store_true",
+                    help="also time the Python update callbacks (adds ~1 µs per callback)")
     args = ap.parse_args(argv)
+    acc = python_parts() if args.parts else {}
     scenario = load_scenario("teleop_sine")
     steps = args.seconds / scenario.time_step_s
 
@@ -72,6 +98,10 @@ def main(argv=None):
     print(f"{'chain of C++ LinearSystem':32s} {n_leaves:12d} {cw / steps * 1e6:9.1f} {args.seconds / cw:11.1f}")
     print(f"ratio teleop / C++ chain (time per step): {tw / cw:.2f}")
     print(f"target >= 20x real time: {'met' if args.seconds / tw >= 20 else 'NOT met'}")
+    if acc:
+        n = args.repeats * steps
+        print("Python update callbacks (µs/step, inside the callback):",
+              ", ".join(f"{k} {v / n * 1e6:.1f}" for k, v in acc.items()))
 
 
 if __name__ == "__main__":

@@ -130,9 +130,20 @@ def _cut_kernel_py(h, table, k0, nq, y0, dy, r, eps, yc_up, zc_up, yc_btm, zc_bt
     nw = i1 - i0
     if nw < 2:
         return 0.0, 0.0, 0.0, neg, neg
-    c = np.empty((2, nw))
     ntab = table.shape[1]
-    ics = np.empty(2, dtype=np.int64)
+    # One pass per line (no temporary arrays): circle, interference, contact set, area and
+    # the clip; the centre cells' contact is noted on the way for the fast minimum.
+    iu = neg
+    ib = neg
+    hm0 = neg
+    hm1 = neg
+    cmin0 = math.inf
+    cmin1 = math.inf
+    slow0 = math.inf
+    slow1 = math.inf
+    anym = False
+    fast = True
+    area = 0.0
     for j in range(2):
         yc = yc_up if j == 0 else yc_btm
         zc = zc_up if j == 0 else zc_btm
@@ -143,78 +154,50 @@ def _cut_kernel_py(h, table, k0, nq, y0, dy, r, eps, yc_up, zc_up, yc_btm, zc_bt
             ic += 1
             q = 0
         k = i0 - ic + k0
-        if 0 <= k and k + nw <= ntab:
-            for i in range(nw):
-                c[j, i] = table[q, k + i] + zc
-        else:
-            for i in range(nw):
-                u = (y0 + dy * (i0 + i)) - yc
-                c[j, i] = zc + r - math.sqrt(max(r * r - u * u, 0.0))
-        ics[j] = ic - i0
-    iu = neg
-    ib = neg
-    if probe:
+        use_table = 0 <= k and k + nw <= ntab
+        ic -= i0
+        imax = neg
+        hm = neg
+        vfast = math.inf
+        slow = math.inf
         for i in range(nw):
-            du = h[0, i0 + i] - c[0, i]
-            if du > iu:
-                iu = du
-            db = h[1, i0 + i] - c[1, i]
-            if db > ib:
-                ib = db
-    # Lowest circle point in contact: the cells around the centre when the bottom
-    # touches; otherwise a full masked minimum.
-    cmin0 = math.inf
-    cmin1 = math.inf
-    fast = True
-    for j in range(2):
-        ic = ics[j]
-        v = math.inf
-        if 0 <= ic < nw and h[j, i0 + ic] - c[j, ic] > -eps:
-            v = c[j, ic]
-        if 0 <= ic + 1 < nw and h[j, i0 + ic + 1] - c[j, ic + 1] > -eps:
-            ck = c[j, ic + 1]
-            if ck < v:
-                v = ck
-        if v == math.inf:
+            if use_table:
+                cv = table[q, k + i] + zc
+            else:
+                u = (y0 + dy * (i0 + i)) - yc
+                cv = zc + r - math.sqrt(max(r * r - u * u, 0.0))
+            hv = h[j, i0 + i]
+            d = hv - cv
+            if d > imax:
+                imax = d
+            if d > -eps:
+                anym = True
+                if hv > hm:
+                    hm = hv
+                if cv < slow:
+                    slow = cv
+                if i == ic:
+                    vfast = cv
+                elif i == ic + 1 and cv < vfast:
+                    vfast = cv
+                if d > 0.0:
+                    area += d
+                    if not probe:
+                        h[j, i0 + i] = cv
+        if vfast == math.inf:
             fast = False
         if j == 0:
-            cmin0 = v
+            iu, hm0, cmin0, slow0 = imax, hm, vfast, slow
         else:
-            cmin1 = v
+            ib, hm1, cmin1, slow1 = imax, hm, vfast, slow
+    if not probe:
+        iu = neg
+        ib = neg
     if not fast:
-        cmin0 = math.inf
-        cmin1 = math.inf
-        anym = False
-        for i in range(nw):
-            if h[0, i0 + i] - c[0, i] > -eps:
-                anym = True
-                if c[0, i] < cmin0:
-                    cmin0 = c[0, i]
-            if h[1, i0 + i] - c[1, i] > -eps:
-                anym = True
-                if c[1, i] < cmin1:
-                    cmin1 = c[1, i]
         if not anym:
             return 0.0, 0.0, 0.0, iu, ib
-    hm0 = neg
-    hm1 = neg
-    area = 0.0
-    for j in range(2):
-        hm = neg
-        for i in range(nw):
-            hv = h[j, i0 + i]
-            cv = c[j, i]
-            d = hv - cv
-            if d > -eps and hv > hm:
-                hm = hv
-            if d > 0.0:
-                area += d
-                if not probe:
-                    h[j, i0 + i] = cv
-        if j == 0:
-            hm0 = hm
-        else:
-            hm1 = hm
+        cmin0 = slow0
+        cmin1 = slow1
     d_up = hm0 - cmin0
     d_btm = hm1 - cmin1
     return (d_up if d_up > 0.0 else 0.0), (d_btm if d_btm > 0.0 else 0.0), area * dy, iu, ib

@@ -23,6 +23,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from models import ft_sensor as ft
 
 _BLOCK = 1024
+_warm = []
 
 
 def _sample(W, u, block, i, lim, wrench, status):
@@ -69,6 +70,9 @@ class FtSensor(LeafSystem):
         self._lim = np.ascontiguousarray(model.ranges, dtype=float)
         self._block_index = -1
         self._block = None
+        if not _warm:  # load the compiled sample now, not in the first tick
+            _sample(self._W, np.zeros(2), np.zeros((1, 6)), 0, self._lim, np.zeros(6), np.zeros(1))
+            _warm.append(True)
 
         self._u = self.DeclareVectorInputPort("tool_forces", 2)
         w0 = self._bias.copy()

@@ -240,6 +240,9 @@ else:  # pragma: no cover
     contact_step = None
 
 
+_warm = []
+
+
 class GrindingProcess(LeafSystem):
     """Tool/workpiece interaction on two scan lines (see module docstring for ports)."""
 
@@ -296,6 +299,10 @@ class GrindingProcess(LeafSystem):
         if self._compiled:
             self._K, self._table = self._kernel_constants(force_model, tool_model)
             self._hardness_arr = hardness.copy()
+            if not _warm:  # load the compiled step now (~0.5 s once), not in the first tick
+                contact_step(np.zeros(12), self._K, self._table, np.ones(2), 0.0, 1.0, 0.0, 0.0,
+                             0.0, 0.0)
+                _warm.append(True)
 
         self._u_tool = self.DeclareVectorInputPort("tool_position", 2)
         self._u_wp = self.DeclareVectorInputPort("workpiece_position", 1)

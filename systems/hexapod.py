@@ -86,6 +86,19 @@ except ImportError:  # pragma: no cover - numba is a dependency
     ik_into = hx.ik_into
 
 
+_warm = []
+
+
+def _warm_up(p_rel, offset):
+    """Load the compiled kernels now (the first numba call of a process costs ~0.5 s),
+    not in the first tick of a simulation."""
+    if not _warm:
+        z = np.zeros(6)
+        _tick(z, np.zeros(13), z.copy(), z.copy(), 1e-6, 1e-5, p_rel, offset)
+        _move(z, z.copy(), z.copy(), False, 1e-6, 1e-5, p_rel, offset)
+        _warm.append(True)
+
+
 class Hexapod(LeafSystem):
     """Velocity-limited Stewart platform (see module docstring for ports)."""
 
@@ -104,6 +117,7 @@ class Hexapod(LeafSystem):
         self._dt = float(time_step)
         self._ik = hx.make_inverse_kinematics(model)
         self._p_rel, self._offset = hx.ik_constants(model)
+        _warm_up(self._p_rel, self._offset)
         self._vmax_dt = model.max_velocity * self._dt
         self._wmax_dt = model.max_angular_velocity * self._dt
         self._u = self.DeclareVectorInputPort("pose_command", 6)
