@@ -239,3 +239,19 @@ def test_cost_per_step_reported():
     us_per_step = wall / 2000 * 1e6
     print(f"FtSensor + ForceEstimator + 2 log sinks: {us_per_step:.1f} us/step")
     assert us_per_step < 200.0  # 4x margin over the ~50 µs we measure, for a loaded VM
+
+
+def test_cpp_force_estimator_matches_the_python_reference():
+    from systems.force_estimator import PythonForceEstimator
+
+    m = ft.FtSensorModel(mount_angle=0.4)
+    a, b = ForceEstimator(m), PythonForceEstimator(m)
+    ca, cb = a.CreateDefaultContext(), b.CreateDefaultContext()
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        w = rng.normal(0, 5, 6)
+        a.get_input_port(0).FixValue(ca, w)
+        b.get_input_port(0).FixValue(cb, w)
+        xa = a.EvalUniquePeriodicDiscreteUpdate(ca).get_vector(0).CopyToVector()
+        xb = b.EvalUniquePeriodicDiscreteUpdate(cb).get_vector(0).CopyToVector()
+        np.testing.assert_allclose(xa, xb, rtol=1e-12, atol=1e-12)

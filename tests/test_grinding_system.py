@@ -169,3 +169,51 @@ def test_constructor_validation():
         GrindingProcess(surface=np.zeros((2, 10)))
     with pytest.raises(ValueError, match="time_step"):
         ToolCompliance(time_step=0.0)
+
+
+def test_compiled_contact_step_matches_the_python_path():
+    # The teleop cell's implicit contact runs as one compiled kernel; the Python
+    # _contact_update is its reference: same forces, depths and surface (up to rounding).
+    from pydrake.common import RandomGenerator
+
+    from diagrams.scenario import load_scenario
+    from diagrams.teleop import build_teleop
+
+    sc = load_scenario("teleop_sine")
+    runs = []
+    for compiled in (True, False):
+        tp = build_teleop(sc)
+        g = tp.cell.grinding
+        assert g._compiled
+        g._compiled = compiled
+        sim = Simulator(tp.diagram)
+        ctx = sim.get_mutable_context()
+        tp.diagram.SetRandomContext(ctx, RandomGenerator(sc.operator.seed))
+        sim.AdvanceTo(0.6)  # first contact at ~0.28 s
+        runs.append((tp.loggers["truth.forces"][0].FindLog(ctx).data().copy(),
+                     tp.loggers["truth.depth_of_cut"][0].FindLog(ctx).data().copy(),
+                     tp.surface(ctx).heights.copy()))
+    (fa, da, ha), (fb, db, hb) = runs
+    assert fa[0].max() > 1.0  # in contact
+    np.testing.assert_allclose(fa, fb, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(da, db, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ha, hb, rtol=0, atol=1e-12)
+
+
+def test_cpp_tool_compliance_matches_the_python_reference():
+    from systems.tool import PythonToolCompliance
+
+    for tau in (0.0, 2e-3):
+        a, b = ToolCompliance(tau=tau), PythonToolCompliance(tau=tau)
+        assert [a.get_input_port(0).get_name(), a.get_output_port(0).get_name()] == \
+            [b.get_input_port(0).get_name(), b.get_output_port(0).get_name()]
+        assert not a.HasAnyDirectFeedthrough()
+        ca, cb = a.CreateDefaultContext(), b.CreateDefaultContext()
+        for f in ([0.0, 0.0], [10.0, 3.0], [0.5, 0.1], [25.0, 8.0]):
+            a.get_input_port(0).FixValue(ca, f)
+            b.get_input_port(0).FixValue(cb, f)
+            xa = a.EvalUniquePeriodicDiscreteUpdate(ca).get_vector(0).CopyToVector()
+            xb = b.EvalUniquePeriodicDiscreteUpdate(cb).get_vector(0).CopyToVector()
+            np.testing.assert_allclose(xa, xb, rtol=1e-12, atol=1e-20)
+            ca.SetDiscreteState(xa)
+            cb.SetDiscreteState(xb)

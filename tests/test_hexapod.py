@@ -183,3 +183,13 @@ def test_unreachable_command_refused_and_holds(caplog):
     set_cmd([0, 0, 0, 0, 0, 0])  # a reachable command clears the refusal
     sim.AdvanceTo(1.6)
     assert data()["status"][0][-1] == 1
+
+
+def test_compiled_ik_matches_reference():
+    p_rel, offset = hx.ik_constants(M)
+    rng = np.random.default_rng(3)
+    out = np.empty(6)
+    for _ in range(50):
+        q = rng.uniform(-1, 1, 6) * np.array(M.travel) * 0.5
+        hx.ik_into(p_rel, offset, q, out)
+        np.testing.assert_allclose(out, hx.leg_lengths_unchecked(M, q), rtol=0, atol=1e-15)
