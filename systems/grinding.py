@@ -62,6 +62,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from models import grinding_force as gf
 from models import surface as _sf
 from models import tool_compliance as _tc
+from models.contact import solve_contact
 from models.surface import GrindingGeometry, TwoLineSurface
 
 if _sf.cut_kernel is not None:
@@ -109,11 +110,12 @@ def _contact_rhs(fn, fn0, c, ratio, dz_up0, dz_btm0, i_up, i_btm, D_up, D_btm, h
     sb = s0 - (dzb - dz_btm0)
     iu = i_up + su
     ib = i_btm + sb
-    delta = 0.5 * ((iu if iu > 0.0 else 0.0) + (ib if ib > 0.0 else 0.0))
+    delta = iu if iu > ib else ib  # the loop is one spring (models/contact.py)
     if delta <= 0.0:
         return 0.0
-    du = D_up + su
-    db = D_btm + sb
+    e = fn / kc  # the chip is thinner by the interference the loop keeps
+    du = D_up + su - e
+    db = D_btm + sb - e
     dm = 0.5 * ((du if du > 0.0 else 0.0) + (db if db > 0.0 else 0.0))
     fc = hard * _force_fn(dm, v, omega, fp)
     fe = kc * delta
@@ -211,11 +213,11 @@ def _contact_kernel(field, n2, table, k0, nq, gy0, gdy, r, eps, hardness,
     s0 = (fn0 - fn) * c
     su = s0 - (dzu - dz_up0)
     sb = s0 - (dzb - dz_btm0)
-    d_up = max(D_up + su, 0.0) if i_up + su > 0.0 else 0.0
-    d_btm = max(D_btm + sb, 0.0) if i_btm + sb > 0.0 else 0.0
+    e = fn / kc
+    d_up = max(D_up + su - e, 0.0) if i_up + su > 0.0 else 0.0
+    d_btm = max(D_btm + sb - e, 0.0) if i_btm + sb > 0.0 else 0.0
     p = p_in + (fn0 - fn) * c
     zb = z_wp0 + p
-    e = fn / kc
     _d0, _d1, area, _i0, _i1 = cut_kernel(h, table, k0, nq, gy0, gdy, r, eps, yw,
                                           z_tool + dzu - zb + e, yw, z_tool + dzb - zb + e,
                                           hbound, False)
@@ -408,54 +410,8 @@ class GrindingProcess(LeafSystem):
         ratio = force.ft_over_fn
         ih = int(round((yw - self._y0) / self._dy))
         hard = self._hardness[min(max(ih, 0), self._n - 1)]
-
-        def shifts(fn):  # approach of the workpiece to line j when the force becomes fn
-            dzu, dzb, _, _ = tool.deflection(fn, fn * ratio)
-            s0 = (fn0 - fn) * c
-            return s0 - (dzu - dz_up0), s0 - (dzb - dz_btm0)
-
-        def rhs(fn):  # force the contact carries at fn: min(cutting law, elastic cap)
-            su, sb = shifts(fn)
-            iu, ib = i_up + su, i_btm + sb
-            delta = 0.5 * ((iu if iu > 0.0 else 0.0) + (ib if ib > 0.0 else 0.0))
-            if delta <= 0.0:
-                return 0.0
-            du, db = D_up + su, D_btm + sb
-            dm = 0.5 * ((du if du > 0.0 else 0.0) + (db if db > 0.0 else 0.0))
-            fc = hard * force.forces(dm, v, omega)[0]
-            fe = kc * delta
-            return fc if fc < fe else fe
-
-        hi = rhs(0.0)
-        fn = 0.0
-        if hi > 0.0:  # F - rhs(F) increases from -hi at 0 to >= 0 at hi: Illinois regula falsi
-            a, fa = 0.0, -hi
-            b = hi
-            fb = b - rhs(b)
-            side = 0
-            for _ in range(40):
-                if fb == 0.0 or b - a < 1e-7:
-                    break
-                x = (a * fb - b * fa) / (fb - fa)
-                fx = x - rhs(x)
-                if fx > 0.0:
-                    b, fb = x, fx
-                    if side == -1:
-                        fa *= 0.5
-                    side = -1
-                else:
-                    a, fa = x, fx
-                    if side == 1:
-                        fb *= 0.5
-                    side = 1
-                if abs(fx) < 1e-7:
-                    b = x
-                    break
-            fn = b if abs(fb) <= abs(fa) else a
-            fn = rhs(fn) if abs(fn - rhs(fn)) > 1e-6 else fn
-        su, sb = shifts(fn)
-        d_up = max(D_up + su, 0.0) if i_up + su > 0.0 else 0.0
-        d_btm = max(D_btm + sb, 0.0) if i_btm + sb > 0.0 else 0.0
+        fn, _su, _sb, d_up, d_btm = solve_contact(
+            i_up, i_btm, D_up, D_btm, fn0, dz_up0, dz_btm0, c, kc, tool, force, v, omega, hard)
         # cut at the balanced position, leaving the elastic interference fn/kc in place
         p = p_in + (fn0 - fn) * c
         dzu, dzb, _, _ = tool.deflection(fn, fn * ratio)

@@ -90,8 +90,11 @@ def _cell(depth, feed=0.4e-3, travel=0.4e-3, tau=tc.TAU_TOOL, height=1e-3):
     t_end = (travel - y0) / feed
     surf = TwoLineSurface.flat(travel + R_TOOL + 1e-4, height)
     b = DiagramBuilder()
-    g = b.AddSystem(GrindingProcess(surface=surf))
-    tool = b.AddSystem(ToolCompliance(tau=tau))
+    # the cell's contact: structural loop of tc.LOOP_COMPLIANCE balanced implicitly, the
+    # tool reporting the deflection of the balanced force (tau = 0), workpiece held fixed
+    g = b.AddSystem(GrindingProcess(surface=surf, contact_stiffness=1.0 / tc.LOOP_COMPLIANCE,
+                                    tool_model=tc.DEFAULT_MODEL))
+    tool = b.AddSystem(ToolCompliance(tau=0.0))
     traj = PiecewisePolynomial.FirstOrderHold(
         [0.0, t_end], np.array([[y0, y0 + feed * t_end], [height - depth] * 2]))
     b.Connect(b.AddSystem(TrajectorySource(traj)).get_output_port(), g.GetInputPort("tool_position"))
@@ -132,7 +135,7 @@ def test_small_cell_leaves_a_form_error_between_the_lines(cells):
     ss = fp.steady_state(300e-6, 0.4e-3, W30K)
     e = s.h_btm - s.h_up
     sel = (s.y > 0.05e-3) & (s.y < 0.3e-3)
-    assert np.allclose(e[sel], ss.form_error, rtol=1e-3)  # = dz_btm - dz_up, tens of µm
+    assert np.allclose(e[sel], ss.form_error, rtol=1e-3)  # = d_up - d_btm, tens of µm
     assert ss.form_error > 40e-6
     assert g.GetOutputPort("material_removed").Eval(c)[0] == pytest.approx(
         float((1e-3 - s.heights).sum()) * s.dy, rel=1e-9)
