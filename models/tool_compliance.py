@@ -83,8 +83,9 @@ TAU_TOOL = 2e-3
 #: the piezo's own stiffness). It carries the force as an elastic interference that a
 #: retracting workpiece unloads first; with a much stiffer loop the unloading is 40x
 #: steeper than the cutting law near 10 N and no participant model holds the §6.3 band
-#: (measured in the teleop cell: in band 3 % with a 0.5 µm/N loop, 70 % at 10 µm/N for
-#: participant p1, teleop_sine 40 s). The force law
+#: (measured in the teleop cell, participant p1, with the first version of the contact
+#: solve: in band 2-3 % of the time with a 0.5-5 µm/N loop, 61-65 % at 10-20 µm/N; with
+#: the current one 70 % at 10 µm/N, teleop_sine 40 s). The force law
 #: is calibrated with it (models/flattening_pass.py), and the cell's grinding step uses
 #: it as its contact stiffness 1/LOOP_COMPLIANCE.
 LOOP_COMPLIANCE = 1e-5
