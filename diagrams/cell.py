@@ -28,7 +28,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, Gain, MatrixGain
 
 from diagrams import world
-from systems.force_estimator import ForceEstimator  # noqa: F401  (re-exported for teleop)
 from systems.ft_sensor import FtSensor
 from systems.grinding import GrindingProcess
 from systems.hexapod import Hexapod

@@ -48,11 +48,12 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain, LogVectorOutput,
-                                        MatrixGain, TrajectorySource)
+                                        TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.cell import make_cell
 from diagrams.teleop import UNITS as TELEOP_UNITS
+from diagrams.teleop import add_cell_software
 from models.dmp_database import DMPDatabase
 from models.force_metrics import TARGET_N
 from models.human_operator import FORCE_PER_METRE
@@ -60,7 +61,6 @@ from models.piezo import bandwidth_hz
 from models.reaction_library import ReactionLibrary
 from models.surface import R_TOOL
 from systems.force_dmp_controller import ForceDmpController
-from systems.force_estimator import ForceEstimator
 from systems.force_pi import make_force_pi, pi_gains_for_plant
 
 #: V per m of piezo set point: the E-610 takes 0..10 V for the 0..1 mm stroke (§3.2).
@@ -224,24 +224,11 @@ def build_force_control(scenario, library: ReactionLibrary | None = None) -> For
     b = DiagramBuilder()
     cell = make_cell(scenario)
     m = cell.models
-    cell_sys = b.AddNamedSystem("cell", cell.diagram)
+    cell_sys, estimator, fn_only = add_cell_software(b, cell, dt)
     port = cell_sys.GetInputPort
     out = cell_sys.GetOutputPort
-
-    end_pose = np.array(m.initial_pose, dtype=float)
-    end_pose[1] = m.end_y - m.tool_offset_y
-    hex_cmd = b.AddNamedSystem("feed_move", ConstantVectorSource(end_pose))
-    b.Connect(hex_cmd.get_output_port(), port("hexapod.pose_command"))
-    speed = b.AddNamedSystem("spindle_speed", ConstantVectorSource([m.spindle_speed]))
-    b.Connect(speed.get_output_port(), port("spindle.speed_command"))
     knob = b.AddNamedSystem("knob_motor_off", ConstantVectorSource([0.0]))
     b.Connect(knob.get_output_port(), port("knob.motor_torque_command"))
-
-    estimator = b.AddNamedSystem("force_estimator", ForceEstimator(m.ft_sensor, dt))
-    b.Connect(out("ft_sensor.wrench"), estimator.GetInputPort("wrench"))
-    fn_only = b.AddNamedSystem("normal_force", MatrixGain(np.array([[1.0, 0.0]])))
-    b.Connect(estimator.GetOutputPort("forces"), fn_only.get_input_port())
-    b.Connect(fn_only.get_output_port(), port("display.normal_force"))
 
     info = {"kind": scenario.kind}
     if scenario.kind == "force_dmp":

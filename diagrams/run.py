@@ -24,7 +24,6 @@ from diagrams.recording import Recording
 from diagrams.scenario import Scenario, dump_scenario
 from diagrams.teleop import build_teleop
 from diagrams.world import HEXAPOD_Y_ORIGIN
-from models.surface import R_TOOL
 
 
 def build_for(scenario):
@@ -34,8 +33,7 @@ def build_for(scenario):
     from diagrams.force_control import build_force_control  # kinds force_dmp, force_pi
 
     return build_force_control(scenario)
-from models.force_metrics import (BAND_N, CONTACT_N, first_contact_time, in_band_fraction,
-                                  reaction_metrics)
+from models.force_metrics import BAND_N, first_contact_time, in_band_fraction, reaction_metrics
 from models.form_error import form_error_stats
 
 CHUNK_S = 1.0  # flush the recording once per simulated second

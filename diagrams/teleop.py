@@ -65,27 +65,35 @@ class Teleop:
         return self.cell.surface(root_context)
 
 
-def build_teleop(scenario, hardware: bool = False) -> Teleop:
-    """The §6.2 teleoperation diagram for ``scenario`` (see module docstring)."""
-    b = DiagramBuilder()
-    cell = make_cell(scenario, hardware=hardware)
+def add_cell_software(b, cell, time_step):
+    """Add ``cell`` to builder ``b`` with the software every use of it shares: the
+    hexapod's feed move, the spindle speed, and the F/T decomposition (eq. 6.1-6.4) whose
+    Fn goes to the display. Returns ``(cell_system, estimator, normal_force_system)``."""
     m = cell.models
     cell_sys = b.AddNamedSystem("cell", cell.diagram)
     port = cell_sys.GetInputPort
-    out = cell_sys.GetOutputPort
-
     end_pose = np.array(m.initial_pose, dtype=float)
     end_pose[1] = m.end_y - m.tool_offset_y
     hex_cmd = b.AddNamedSystem("feed_move", ConstantVectorSource(end_pose))
     b.Connect(hex_cmd.get_output_port(), port("hexapod.pose_command"))
     speed = b.AddNamedSystem("spindle_speed", ConstantVectorSource([m.spindle_speed]))
     b.Connect(speed.get_output_port(), port("spindle.speed_command"))
-
-    estimator = b.AddNamedSystem("force_estimator", ForceEstimator(m.ft_sensor, scenario.time_step_s))
-    b.Connect(out("ft_sensor.wrench"), estimator.GetInputPort("wrench"))
+    estimator = b.AddNamedSystem("force_estimator", ForceEstimator(m.ft_sensor, time_step))
+    b.Connect(cell_sys.GetOutputPort("ft_sensor.wrench"), estimator.GetInputPort("wrench"))
     fn_only = b.AddNamedSystem("normal_force", MatrixGain(np.array([[1.0, 0.0]])))
     b.Connect(estimator.GetOutputPort("forces"), fn_only.get_input_port())
     b.Connect(fn_only.get_output_port(), port("display.normal_force"))
+    return cell_sys, estimator, fn_only
+
+
+def build_teleop(scenario, hardware: bool = False) -> Teleop:
+    """The §6.2 teleoperation diagram for ``scenario`` (see module docstring)."""
+    b = DiagramBuilder()
+    cell = make_cell(scenario, hardware=hardware)
+    m = cell.models
+    cell_sys, estimator, fn_only = add_cell_software(b, cell, scenario.time_step_s)
+    port = cell_sys.GetInputPort
+    out = cell_sys.GetOutputPort
     feedback = b.AddNamedSystem("force_feedback", make_force_feedback(m.knob))
     b.Connect(fn_only.get_output_port(), feedback.get_input_port(0))
     b.Connect(feedback.get_output_port(0), port("knob.motor_torque_command"))

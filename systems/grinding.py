@@ -1,7 +1,7 @@
 """Drake system of the grinding process: removal, depth of cut and force (thesis §6-8).
 
 ``GrindingProcess(force_model=None, surface=None, geometry=None, time_step=1e-3,
-support_compliance=0.0)``
+support_compliance=0.0, contact_stiffness=0.0, tool_model=None, hardness=None)``
     input  ``tool_position``      (2: y_tool, z_tool of the undeflected tool bottom in W; m)
     input  ``workpiece_position`` (1: piezo position p; m)
     input  ``tool_deflection``    (4: dz_up, dz_btm, dy_up, dy_btm; m)
@@ -14,35 +14,29 @@ support_compliance=0.0)``
                                 first tick
     output ``material_removed`` (1: cumulative removed area, both lines summed; m²), state
 
-One periodic discrete update per tick: the deflected tool circles (README frames: line j
-at ``(y_tool + dy_j, z_tool + dz_j)``; workpiece surface at ``z_wp0 + p + h_j(y - y_wp0)``)
-clip the height field (models/surface.py), and the force of the true engaged depth
-(mean of the two lines), feed and spindle speed (models/grinding_force.py) is latched.
-Outputs are state, so the force/deflection loop with systems/tool.py has no algebraic loop.
+One periodic discrete update per tick; outputs are state, so the force/deflection loop
+with systems/tool.py has no algebraic loop. Two ways to couple the force:
 
-``hardness`` (n values, default 1) multiplies the cutting force where the tool's lowest
-point is (burrs harder than the workpiece).
+- **Implicit contact** (``contact_stiffness`` k_c > 0, with ``tool_model``; the cell's
+  way): the tick's force balance between the steep grinding law and the compliances
+  around it - the structural loop (1/k_c, tool_compliance.LOOP_COMPLIANCE), the tool
+  (``tool_model``, which systems/tool.py reports with ``tau = 0``) and the workpiece
+  support (``support_compliance``, the piezo's 1/k that models/piezo.py applies with the
+  previous tick's force) - is solved by models/contact.py from a non-destructive probe
+  of the surface; then the surface is cut at the balanced position, leaving the loop's
+  elastic interference Fn/k_c. Coupled explicitly one tick apart, this loop chatters at
+  the sampling rate (the tool loses and regains contact every few ticks). The tangential
+  deflection is left out of the contact geometry: it only shifts the cut along Y by
+  ~10 µm and, fed back explicitly, would pull the tool off the material's front wall.
+- **Explicit** (k_c = 0): the deflected tool circles (line j at ``(y_tool + dy_j,
+  z_tool + dz_j)``) clip the height field and the force of the engaged depth (mean of the
+  lines) is latched; stable only with a lagged tool and a gentle force law.
 
-``force_lag`` τ_f (s, default 0 = none) lets the latched force build up towards the
-law's value as a first-order lag, ``Fn <- Fn + (1 - exp(-dt/τ_f))·(F(d) - Fn)``.
-assumption: the chip load of a small cBN burr reaches its steady value over several
-spindle revolutions (2 ms each at 30000 rpm) and through the contact zone's elasticity;
-τ_f = 10 ms is used in the cell. Numerically it is what keeps the 1 kHz contact stable:
-the engaged depth of a tool touching the walls of its own groove switches between 0
-and the wall height within the 8 µm contact band (models/surface.py), and an
-instantaneous force then chatters; the lagged force averages instead. Steady-state
-forces (and hence the Table 8.1/8.3 calibration) do not depend on τ_f.
-
-``support_compliance`` c (m/N) is the quasi-static compliance of the workpiece support
-along Z (the piezo's 1/k, models/piezo.py), which the piezo applies to
-``workpiece_position`` with the force latched at the previous tick, Fn0. An explicit
-1 kHz coupling of that compliance with the steep force law (about 0.12 N/µm at contact
-onset against the piezo's 0.1 N/µm) chatters at the sampling rate: contact is lost and
-regained every few ticks. So the update solves this tick's balance implicitly: with the
-mean depth predicted from the last tick's contact, d(p) = d0 + (p - p0), it finds Fn with
-Fn = F(d(p_in - (Fn - Fn0)·c)) (a monotone scalar equation, safeguarded Newton), cuts at
-that position and latches the force of the depth actually cut there. Only the first tick
-of a contact is explicit (no contact to predict from). c = 0 gives the explicit update.
+The workpiece surface is at ``z_wp0 + p + h_j(y - y_wp0)`` (README frames). ``hardness``
+(n values, default 1) multiplies the cutting force where the tool's lowest point is
+(burrs harder than the workpiece). With numba (a dependency) the implicit update runs as
+one compiled kernel (``contact_step``) on the same arithmetic as the Python reference
+path (``_contact_update``), which tests compare.
 
 The height field is a discrete state group (``[h_up..., h_btm..., y_prev, has_prev,
 h_bound, copies of Fn, d_up, d_btm, feed]``), so every context has its own surface;
@@ -251,8 +245,8 @@ class GrindingProcess(LeafSystem):
     def __init__(self, force_model: gf.GrindingForceModel | None = None,
                  surface: TwoLineSurface | None = None,
                  geometry: GrindingGeometry | None = None, time_step: float = 1e-3,
-                 support_compliance: float = 0.0, force_lag: float = 0.0,
-                 contact_stiffness: float = 0.0, tool_model=None, hardness=None):
+                 support_compliance: float = 0.0, contact_stiffness: float = 0.0,
+                 tool_model=None, hardness=None):
         super().__init__()
         force_model = gf.DEFAULT_MODEL if force_model is None else force_model
         surface = TwoLineSurface.sinusoidal() if surface is None else surface
@@ -270,6 +264,9 @@ class GrindingProcess(LeafSystem):
         self._c_support = float(support_compliance)
         if not (math.isfinite(contact_stiffness) and contact_stiffness >= 0):
             raise ValueError(f"contact_stiffness must be >= 0 N/m, got {contact_stiffness!r}")
+        if support_compliance > 0 and not contact_stiffness > 0:
+            raise ValueError("support_compliance is balanced by the implicit contact: it needs "
+                             "contact_stiffness > 0")
         if contact_stiffness > 0 and tool_model is None:
             raise ValueError("the implicit contact (contact_stiffness > 0) needs the tool_model "
                              "whose deflection ToolCompliance(tau=0) reports")
@@ -281,10 +278,6 @@ class GrindingProcess(LeafSystem):
         if hardness.shape != (surface.n,) or not np.all(np.isfinite(hardness)) or np.any(hardness <= 0):
             raise ValueError(f"hardness must be {surface.n} finite values > 0 (one per surface cell)")
         self._hardness = hardness.tolist()  # cutting-force multiplier at the tool's y (burrs)
-        if not (math.isfinite(force_lag) and force_lag >= 0):
-            raise ValueError(f"force_lag must be >= 0 s, got {force_lag!r}")
-        # first-order build-up of the force towards the law's value (module docstring)
-        self._lag = 1.0 - math.exp(-time_step / force_lag) if force_lag > 0 else 1.0
         self._force = force_model
         self._geometry = geometry
         self._dt = float(time_step)
@@ -363,33 +356,6 @@ class GrindingProcess(LeafSystem):
         # piezo position of the last cut
         return [0.0, 0.0, surface.height_bound(), 0.0, 0.0, 0.0, 0.0, 0.0]
 
-    def _balance(self, p_in, p0, d0, fn0, v, omega, c):
-        """Workpiece position p with Fn = F(d0 + p - p0), p = p_in - (Fn - Fn0)·c."""
-        force = self._force.forces
-        base = d0 + p_in + fn0 * c - p0  # predicted depth at Fn = 0
-
-        def g(fn):
-            d = base - fn * c
-            return fn - (force(d, v, omega)[0] if d > 0.0 else 0.0)
-
-        lo, hi = 0.0, (force(base, v, omega)[0] if base > 0.0 else 0.0)
-        if hi <= 0.0:
-            return p_in + fn0 * c
-        fn = min(max(fn0, lo), hi)
-        for _ in range(30):  # g is increasing: keep a bracket, try a secant/Newton step
-            gv = g(fn)
-            if gv > 0.0:
-                hi = fn
-            else:
-                lo = fn
-            if hi - lo < 1e-9 or abs(gv) < 1e-9:
-                break
-            h = 1e-6 * (1.0 + fn)
-            slope = (g(fn + h) - gv) / h
-            nxt = fn - gv / slope if slope > 0.0 else 0.5 * (lo + hi)
-            fn = nxt if lo < nxt < hi else 0.5 * (lo + hi)
-        return p_in - (fn - fn0) * c
-
     def _contact_update(self, dstate, field, n2, yw, z_tool, p_in, dz_up0, dz_btm0, dy_up, dy_btm,
                         omega, v, y_tool, hbound, fn0, d_up0, d_btm0, v0):
         """Implicit contact (module docstring): probe, solve Fn, cut with the elastic offset."""
@@ -419,7 +385,12 @@ class GrindingProcess(LeafSystem):
         e = fn / kc
         _, _, area = self._cutter.cut(h, yw + dy_up, z_tool + dzu - zb + e,
                                       yw + dy_btm, z_tool + dzb - zb + e, hbound)
-        ft = fn * ratio
+        self._latch(dstate, field, n2, y_tool, p, fn, fn * ratio, d_up, d_btm, v, area,
+                    fn0, d_up0, d_btm0, v0)
+
+    @staticmethod
+    def _latch(dstate, field, n2, y_tool, p, fn, ft, d_up, d_btm, v, area, fn0, d_up0, d_btm0, v0):
+        """Tail memory, and the output groups whose value changed (each write ~1 µs)."""
         field[n2] = y_tool
         field[n2 + 1] = 1.0
         field[n2 + 3] = fn
@@ -427,15 +398,20 @@ class GrindingProcess(LeafSystem):
         field[n2 + 5] = d_btm
         field[n2 + 6] = v
         field[n2 + 7] = p
-        if fn != fn0:
+        GrindingProcess._write(dstate, (fn != fn0) | (d_up != d_up0 or d_btm != d_btm0) << 1
+                               | (v != v0) << 2, fn, ft, d_up, d_btm, v, area)
+
+    @staticmethod
+    def _write(dstate, changed, fn, ft, d_up, d_btm, v, area):
+        if changed & 1:
             x = dstate.get_mutable_value(0)
             x[0] = fn
             x[1] = ft
-        if d_up != d_up0 or d_btm != d_btm0:
+        if changed & 2:
             x = dstate.get_mutable_value(1)
             x[0] = d_up
             x[1] = d_btm
-        if v != v0:
+        if changed & 4:
             dstate.get_mutable_value(2)[0] = v
         if area:
             dstate.get_mutable_value(3)[0] += area
@@ -450,18 +426,7 @@ class GrindingProcess(LeafSystem):
             changed, fn, ft, d_up, d_btm, v, area = contact_step(
                 field, self._K, self._table, self._hardness_arr, y_tool, z_tool, p, dz_up,
                 dz_btm, omega)
-            if changed & 1:
-                x = dstate.get_mutable_value(0)
-                x[0] = fn
-                x[1] = ft
-            if changed & 2:
-                x = dstate.get_mutable_value(1)
-                x[0] = d_up
-                x[1] = d_btm
-            if changed & 4:
-                dstate.get_mutable_value(2)[0] = v
-            if area:
-                dstate.get_mutable_value(3)[0] += area
+            self._write(dstate, changed, fn, ft, d_up, d_btm, v, area)
             return
         n2 = 2 * self._n
         # Tail: memory of the feed and copies of the outputs, so that unchanged output
@@ -474,42 +439,10 @@ class GrindingProcess(LeafSystem):
             self._contact_update(dstate, field, n2, yw, z_tool, p, dz_up, dz_btm, dy_up, dy_btm,
                                  omega, v, y_tool, hbound, fn0, d_up0, d_btm0, v0)
             return
-        c = self._c_support
-        if c > 0.0:
-            if d_up0 > 0.0 or d_btm0 > 0.0:  # in contact: predict from the last cut
-                p = self._balance(p, p0, 0.5 * (d_up0 + d_btm0), fn0, v, omega, c)
-            else:  # entering contact? probe at p_in without cutting, then balance
-                zb = g.z_wp0 + p
-                pu, pb, _ = self._cutter.cut(
-                    field[:n2].reshape(2, -1), yw + dy_up, z_tool + dz_up - zb,
-                    yw + dy_btm, z_tool + dz_btm - zb, hbound, probe=True)
-                if pu > 0.0 or pb > 0.0:
-                    p = self._balance(p, p, 0.5 * (pu + pb), fn0, v, omega, c)
         zb = g.z_wp0 + p
         d_up, d_btm, area = self._cutter.cut(
             field[:n2].reshape(2, -1), yw + dy_up, z_tool + dz_up - zb,
             yw + dy_btm, z_tool + dz_btm - zb, hbound)
         fn, ft = self._force.forces(0.5 * (d_up + d_btm), v, omega)
-        if self._lag < 1.0:
-            a = self._lag
-            fn = fn0 + a * (fn - fn0)
-            ft = fn * self._force.ft_over_fn
-        field[n2] = y_tool
-        field[n2 + 1] = 1.0
-        field[n2 + 3] = fn
-        field[n2 + 4] = d_up
-        field[n2 + 5] = d_btm
-        field[n2 + 6] = v
-        field[n2 + 7] = p
-        if fn != fn0:
-            x = dstate.get_mutable_value(0)
-            x[0] = fn
-            x[1] = ft
-        if d_up != d_up0 or d_btm != d_btm0:
-            x = dstate.get_mutable_value(1)
-            x[0] = d_up
-            x[1] = d_btm
-        if v != v0:
-            dstate.get_mutable_value(2)[0] = v
-        if area:
-            dstate.get_mutable_value(3)[0] += area
+        self._latch(dstate, field, n2, y_tool, p, fn, ft, d_up, d_btm, v, area,
+                    fn0, d_up0, d_btm0, v0)
