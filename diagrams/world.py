@@ -16,7 +16,7 @@ from models.human_operator import participant as participant_preset
 from models.knob import KnobModel
 from models.piezo import PiezoModel
 from models.spindle import SpindleModel
-from models.surface import GrindingGeometry, TwoLineSurface
+from models.surface import R_TOOL, GrindingGeometry, TwoLineSurface
 from models.tool_compliance import LOOP_COMPLIANCE, ToolComplianceModel
 
 #: W-frame y of the hexapod's pose y = 0 (m): the middle of a 20 mm workpiece, so that
@@ -83,9 +83,15 @@ def add_burrs(surface: TwoLineSurface, burrs):
 def cell_models(scenario) -> CellModels:
     surface, hardness = add_burrs(make_surface(scenario.workpiece), scenario.burrs)
     pr = scenario.process
-    # tool bottom at z = 0 for hexapod z = 0; the highest surface point sits gap below it
-    # with the piezo retracted (§6.2: "by default, the tool does not touch the workpiece")
-    z_wp0 = -pr.gap_um * 1e-6 - float(np.max(surface.heights))
+    # tool bottom at z = 0 for hexapod z = 0; with the piezo retracted the highest surface
+    # point within the tool's reach at the start sits gap below it (§6.2: "by default, the
+    # tool does not touch the workpiece"). Higher features further on (the Appendix B
+    # profiles rise by 1.4 mm) meet the tool as it feeds: the operator must retract, and
+    # beyond the piezo's stroke that is a collision, as on the real cell.
+    y0 = pr.start_y_mm * 1e-3
+    near = np.abs(surface.y - y0) <= R_TOOL
+    top = surface.heights[:, near].max() if near.any() else surface.heights.max()
+    z_wp0 = -pr.gap_um * 1e-6 - float(top)
     geometry = GrindingGeometry(z_wp0=z_wp0, y_wp0=0.0)
     # the C-887 moves at the set velocity (VLS): the feed rate (§6.1.1)
     hexapod = HexapodModel(max_velocity=pr.feed_rate_mm_per_s * 1e-3)
