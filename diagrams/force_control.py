@@ -2,7 +2,8 @@
 participant plus its software, with a force-DMP controller or the PI baseline.
 
 ``build_force_control(scenario) -> ForceControl`` (same fields as ``diagrams.teleop.Teleop``:
-``diagram``, ``cell``, ``loggers`` {name: (VectorLogSink, units)}, ``initial_surface``,
+``diagram``, ``cell``, ``loggers`` {name: (SignalLogger, units)}, views of one shared
+``VectorLogSink`` (``diagrams.teleop.add_signal_loggers``), ``initial_surface``,
 ``surface(root_context)``; plus ``controller``, the controller system).
 
 Software around the cell (the first three as in ``diagrams/teleop.py``):
@@ -47,13 +48,12 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain, LogVectorOutput,
-                                        TrajectorySource)
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.cell import make_cell
 from diagrams.teleop import UNITS as TELEOP_UNITS
-from diagrams.teleop import add_cell_software
+from diagrams.teleop import add_cell_software, add_signal_loggers
 from models.dmp_database import DMPDatabase
 from models.force_metrics import TARGET_N
 from models.human_operator import FORCE_PER_METRE
@@ -262,17 +262,15 @@ def build_force_control(scenario, library: ReactionLibrary | None = None) -> For
     b.Connect(ctrl_sys.GetOutputPort("piezo_setpoint"), volts.get_input_port())
     b.Connect(volts.get_output_port(), port("piezo.command_voltage"))
 
-    loggers = {}
-    for i in range(cell_sys.num_output_ports()):
-        p = cell_sys.get_output_port(i)
-        loggers[p.get_name()] = (LogVectorOutput(p, b, dt), UNITS.get(p.get_name(), ""))
-    loggers["display.forces"] = (LogVectorOutput(estimator.GetOutputPort("forces"), b, dt),
-                                 UNITS["display.forces"])
-    loggers["piezo.command_voltage"] = (LogVectorOutput(volts.get_output_port(), b, dt), "V")
+    signals = [(p.get_name(), p, UNITS.get(p.get_name(), ""))
+               for p in (cell_sys.get_output_port(i) for i in range(cell_sys.num_output_ports()))]
+    signals.append(("display.forces", estimator.GetOutputPort("forces"), UNITS["display.forces"]))
+    signals.append(("piezo.command_voltage", volts.get_output_port(), "V"))
     names = ["piezo_setpoint"] + (["mode", "reaction_id"] if scenario.kind == "force_dmp" else [])
     for name in names:
         key = f"controller.{name}"
-        loggers[key] = (LogVectorOutput(ctrl_sys.GetOutputPort(name), b, dt), UNITS[key])
+        signals.append((key, ctrl_sys.GetOutputPort(name), UNITS[key]))
+    loggers = add_signal_loggers(b, signals, dt)
     diagram = b.Build()
     diagram.set_name(f"{scenario.kind}:{scenario.name}")
     return ForceControl(diagram=diagram, cell=cell, controller=ctrl, loggers=loggers, info=info)

@@ -50,11 +50,18 @@ def _write_dot(diagram, out: Path):
 
 
 def _drain(loggers, context, rec, keep):
+    """Append every signal's samples since the last drain to ``rec`` and ``keep``, then
+    clear the logs. Several signals may share one sink (``SignalLogger`` views, whose
+    ``Clear()`` clears the shared log): all are read first, each shared log is cleared
+    once."""
+    logs = {}
     for name, (sink, _units) in loggers.items():
         log = sink.FindMutableLog(context)
         t, d = log.sample_times().copy(), log.data().copy()
         rec.append(name, t, d)
         keep.setdefault(name, []).append((t, d))
+        logs.setdefault(id(getattr(sink, "sink", sink)), log)
+    for log in logs.values():
         log.Clear()
     rec.flush()
 
