@@ -33,9 +33,39 @@ from systems.grinding import GrindingProcess
 from systems.hexapod import Hexapod
 from systems.human import make_human_operator
 from systems.knob import Knob
-from systems.piezo import make_piezo
-from systems.spindle import make_spindle
+from systems.piezo import add_piezo
+from systems.spindle import add_spindle
 from systems.tool import ToolCompliance
+
+
+class _Flat:
+    """An element added as primitives straight into the cell (no nested sub-diagram, one
+    Diagram level less per step): its ports by name, like a subsystem's."""
+
+    def __init__(self, name, inputs, outputs):
+        self._name, self.inputs, self.outputs = name, inputs, outputs
+
+    def get_name(self):
+        return self._name
+
+    def GetOutputPort(self, name):
+        return self.outputs[name]
+
+    def connect(self, b, source, name):
+        for p in self.inputs[name]:
+            b.Connect(source, p)
+
+    def export(self, b, name, exported):
+        first, *rest = self.inputs[name]
+        b.ExportInput(first, exported)
+        for p in rest:
+            b.ConnectInput(exported, p)
+
+
+def _flat_names(element, main, parts):
+    """Leaf names in the cell: the element's main primitive takes the element's name (so
+    the cell still has a subsystem of that name), the others ``{element}.{part}``."""
+    return {p: element if p == main else f"{element}.{p}" for p in parts}
 
 
 @dataclass
@@ -63,8 +93,15 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     b = DiagramBuilder()
 
     hexapod = b.AddNamedSystem("hexapod", Hexapod(m.hexapod, dt, initial_pose=m.initial_pose))
-    spindle = b.AddNamedSystem("spindle", make_spindle(m.spindle, dt, initial_speed=m.spindle_speed))
-    piezo = b.AddNamedSystem("piezo", make_piezo(m.piezo, dt))
+    spindle = _Flat("spindle", *add_spindle(b, m.spindle, dt, initial_speed=m.spindle_speed,
+                                            names=_flat_names("spindle", "drive", (
+                                                "speed_limit", "spindle_inputs", "drive",
+                                                "spindle_outputs"))))
+    # piezo and spindle go in as primitives (no nested Diagram: cheaper per step); the
+    # servo LinearSystem and the drive keep the names "piezo" and "spindle"
+    piezo = _Flat("piezo", *add_piezo(b, m.piezo, dt, names=_flat_names("piezo", "servo_plant", (
+        "command_limit", "servo_inputs", "servo_plant", "servo_outputs", "amplifier",
+        "strain_gauge_noise", "force_compliance", "servo_sum"))))
     # the stiff contact (piezo compliance, tool compliance, contact stiffness) is balanced
     # implicitly inside the grinding step (systems/grinding.py); the tool then reports the
     # deflection of that balanced force (tau = 0)
@@ -95,10 +132,10 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
     # the normal force pushes the workpiece (and the piezo) along -Z; Ft loads the spindle
     push = b.AddNamedSystem("reaction_on_piezo", MatrixGain(np.array([[-1.0, 0.0]])))
     b.Connect(grinding.GetOutputPort("forces"), push.get_input_port())
-    b.Connect(push.get_output_port(), piezo.GetInputPort("external_force"))
+    piezo.connect(b, push.get_output_port(), "external_force")
     ft_only = b.AddNamedSystem("spindle_load", MatrixGain(np.array([[0.0, 1.0]])))
     b.Connect(grinding.GetOutputPort("forces"), ft_only.get_input_port())
-    b.Connect(ft_only.get_output_port(), spindle.GetInputPort("tangential_force"))
+    spindle.connect(b, ft_only.get_output_port(), "tangential_force")
     # the simulated participant: eyes on the display, hand on the knob
     if human is not None:
         b.Connect(knob.GetOutputPort("motor_torque"), human.GetInputPort("felt_torque"))
@@ -112,9 +149,9 @@ def make_cell(scenario, hardware: bool = False) -> Cell:
         display_in = b.AddNamedSystem("display", Gain(1.0, 1)).get_input_port()  # a monitor
 
     b.ExportInput(hexapod.GetInputPort("pose_command"), "hexapod.pose_command")
-    b.ExportInput(piezo.GetInputPort("command_voltage"), "piezo.command_voltage")
+    piezo.export(b, "command_voltage", "piezo.command_voltage")
     b.ExportInput(knob.GetInputPort("motor_torque_command"), "knob.motor_torque_command")
-    b.ExportInput(spindle.GetInputPort("speed_command"), "spindle.speed_command")
+    spindle.export(b, "speed_command", "spindle.speed_command")
     b.ExportInput(display_in, "display.normal_force")
     for sysm, port in [(hexapod, "pose_measured"), (hexapod, "leg_lengths"), (hexapod, "status"),
                        (piezo, "position_measured"), (piezo, "amplifier_voltage"),

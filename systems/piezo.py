@@ -31,45 +31,68 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplex
 from models import piezo as pz
 
 
-def make_piezo(model: pz.PiezoModel, time_step: float = 1e-3):
-    """Build the piezo + servo diagram (see module docstring for the ports)."""
+def add_piezo(b, model: pz.PiezoModel, time_step: float = 1e-3, names=None):
+    """Add the piezo + servo's primitives to builder ``b`` (no sub-diagram); returns
+    ``(inputs, outputs)``: {port name: [InputPort, ...]} (an input may feed several
+    primitives) and {port name: OutputPort}. ``names`` maps a primitive's name (e.g.
+    ``"servo_plant"``) to the name it gets in ``b`` (default: unchanged)."""
     if not isinstance(model, pz.PiezoModel):
         raise ValueError(f"model must be a PiezoModel, got {type(model).__name__}")
+    names = names or {}
+
+    def add(name, system):
+        return b.AddNamedSystem(names.get(name, name), system)
+
     A, B, C, D = pz.servo_discrete(model, time_step)
-    b = DiagramBuilder()
-    cmd_limit = b.AddNamedSystem("command_limit", Saturation([model.command_min], [model.command_max]))
-    mux = b.AddNamedSystem("servo_inputs", Multiplexer([1, 1, 1, 1]))
-    servo = b.AddNamedSystem("servo_plant", LinearSystem(A, B, C, D, time_step))
-    demux = b.AddNamedSystem("servo_outputs", Demultiplexer([1, 1, 1]))
-    amp = b.AddNamedSystem("amplifier", Saturation([model.amplifier_min], [model.amplifier_max]))
+    cmd_limit = add("command_limit", Saturation([model.command_min], [model.command_max]))
+    mux = add("servo_inputs", Multiplexer([1, 1, 1, 1]))
+    servo = add("servo_plant", LinearSystem(A, B, C, D, time_step))
+    demux = add("servo_outputs", Demultiplexer([1, 1, 1]))
+    amp = add("amplifier", Saturation([model.amplifier_min], [model.amplifier_max]))
     if model.sensor_noise_std > 0:
-        noise = b.AddNamedSystem("strain_gauge_noise",
-                                 RandomSource(RandomDistribution.kGaussian, 1, time_step))
+        noise = add("strain_gauge_noise", RandomSource(RandomDistribution.kGaussian, 1, time_step))
     else:
-        noise = b.AddNamedSystem("strain_gauge_noise", ConstantVectorSource([0.0]))
+        noise = add("strain_gauge_noise", ConstantVectorSource([0.0]))
 
     b.Connect(cmd_limit.get_output_port(), mux.get_input_port(0))
     b.Connect(noise.get_output_port(0), mux.get_input_port(1))
     b.Connect(amp.get_output_port(), mux.get_input_port(2))
     b.Connect(mux.get_output_port(0), servo.get_input_port())
-    b.ExportInput(cmd_limit.get_input_port(), "command_voltage")
-    # the exported input feeds the servo and (quasi-static) the compliance gain directly
-    b.ExportInput(mux.get_input_port(3), "external_force")
+    # the external force feeds the servo and (quasi-static) the compliance gain directly
+    force_in = [mux.get_input_port(3)]
     if model.force_response == "quasi_static":
         # x = x_V + F/k reaches the outputs directly (models/piezo.py, force_feedthrough)
-        gain = b.AddNamedSystem("force_compliance", MatrixGain(pz.force_feedthrough(model)[:, None]))
-        total = b.AddNamedSystem("servo_sum", Adder(2, 3))
-        b.ConnectInput("external_force", gain.get_input_port())
+        gain = add("force_compliance", MatrixGain(pz.force_feedthrough(model)[:, None]))
+        total = add("servo_sum", Adder(2, 3))
+        force_in.append(gain.get_input_port())
         b.Connect(servo.get_output_port(), total.get_input_port(0))
         b.Connect(gain.get_output_port(), total.get_input_port(1))
         b.Connect(total.get_output_port(), demux.get_input_port(0))
     else:
         b.Connect(servo.get_output_port(), demux.get_input_port(0))
     b.Connect(demux.get_output_port(2), amp.get_input_port())
+    inputs = {"command_voltage": [cmd_limit.get_input_port()], "external_force": force_in}
+    outputs = {"position_measured": demux.get_output_port(1), "position": demux.get_output_port(0),
+               "amplifier_voltage": amp.get_output_port()}
+    return inputs, outputs
 
-    b.ExportOutput(demux.get_output_port(1), "position_measured")
-    b.ExportOutput(demux.get_output_port(0), "position")
-    b.ExportOutput(amp.get_output_port(), "amplifier_voltage")
+
+def make_piezo(model: pz.PiezoModel, time_step: float = 1e-3):
+    """Build the piezo + servo diagram (see module docstring for the ports)."""
+    b = DiagramBuilder()
+    inputs, outputs = add_piezo(b, model, time_step)
+    export_ports(b, inputs, outputs)
     diagram = b.Build()
     diagram.set_name("piezo")
     return diagram
+
+
+def export_ports(b, inputs, outputs):
+    """Export ``add_*``'s ``inputs`` ({name: [InputPort, ...]}) and ``outputs`` under
+    their names, in order."""
+    for name, ports in inputs.items():
+        b.ExportInput(ports[0], name)
+        for p in ports[1:]:
+            b.ConnectInput(name, p)
+    for name, port in outputs.items():
+        b.ExportOutput(port, name)

@@ -17,30 +17,42 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, Demultiplexer, Multiplexer, Saturation
 
 from models import spindle as sp
+from systems.piezo import export_ports
 
 
-def make_spindle(model: sp.SpindleModel, time_step: float = 1e-3, initial_speed: float = 0.0):
-    """Build the spindle diagram (see module docstring for the ports)."""
+def add_spindle(b, model: sp.SpindleModel, time_step: float = 1e-3, initial_speed: float = 0.0,
+                names=None):
+    """Add the spindle's primitives to builder ``b`` (no sub-diagram); returns
+    ``(inputs, outputs)`` as ``systems.piezo.add_piezo`` does."""
     if not isinstance(model, sp.SpindleModel):
         raise ValueError(f"model must be a SpindleModel, got {type(model).__name__}")
     if not (np.isfinite(initial_speed) and 0 <= initial_speed <= model.max_speed):
         raise ValueError(f"initial_speed must be within [0, {model.max_speed:.6g}] rad/s, got {initial_speed!r}")
+    names = names or {}
+
+    def add(name, system):
+        return b.AddNamedSystem(names.get(name, name), system)
+
     A, B, f0, C, D, y0 = sp.discrete_matrices(model, time_step)
-    b = DiagramBuilder()
-    limit = b.AddNamedSystem("speed_limit", Saturation([0.0], [model.max_speed]))
-    mux = b.AddNamedSystem("spindle_inputs", Multiplexer([1, 1]))
+    limit = add("speed_limit", Saturation([0.0], [model.max_speed]))
+    mux = add("spindle_inputs", Multiplexer([1, 1]))
     drive = AffineSystem(A, B, f0, C, D, y0, time_step)
     drive.configure_default_state(np.array([initial_speed, 0.0]))
-    drive = b.AddNamedSystem("drive", drive)
-    demux = b.AddNamedSystem("spindle_outputs", Demultiplexer([1, 1, 1]))
+    drive = add("drive", drive)
+    demux = add("spindle_outputs", Demultiplexer([1, 1, 1]))
     b.Connect(limit.get_output_port(), mux.get_input_port(0))
     b.Connect(mux.get_output_port(0), drive.get_input_port())
     b.Connect(drive.get_output_port(), demux.get_input_port(0))
-    b.ExportInput(limit.get_input_port(), "speed_command")
-    b.ExportInput(mux.get_input_port(1), "tangential_force")
-    b.ExportOutput(demux.get_output_port(0), "speed_measured")
-    b.ExportOutput(demux.get_output_port(1), "load_current")
-    b.ExportOutput(demux.get_output_port(2), "load_percent")
+    inputs = {"speed_command": [limit.get_input_port()], "tangential_force": [mux.get_input_port(1)]}
+    outputs = {"speed_measured": demux.get_output_port(0), "load_current": demux.get_output_port(1),
+               "load_percent": demux.get_output_port(2)}
+    return inputs, outputs
+
+
+def make_spindle(model: sp.SpindleModel, time_step: float = 1e-3, initial_speed: float = 0.0):
+    """Build the spindle diagram (see module docstring for the ports)."""
+    b = DiagramBuilder()
+    export_ports(b, *add_spindle(b, model, time_step, initial_speed))
     diagram = b.Build()
     diagram.set_name("spindle")
     return diagram
