@@ -1,4 +1,5 @@
-"""PNG plots of a run: forces with the 9.8-10.5 N band, knob and piezo, surface before/after."""
+"""PNG plots of a run: forces with the 9.8-10.5 N band, knob and piezo, surface before/after,
+and the burrs with their metric windows."""
 
 from pathlib import Path
 
@@ -9,6 +10,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from models.force_metrics import BAND_N, TARGET_N  # noqa: E402
+
+
+def _finish(fig, ax, path, ylabel, title, legend="upper right"):
+    """Time axis, labels, legend, grid; save at the project's 110 dpi and close."""
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(loc=legend, fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def plot_forces(rec: dict, path: Path, title: str = ""):
@@ -23,14 +36,7 @@ def plot_forces(rec: dict, path: Path, title: str = ""):
     if "truth.forces" in rec:
         t, d = rec["truth.forces"]
         ax.plot(t, d[:, 0], lw=0.6, ls="--", color="k", alpha=0.6, label="Fn true")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("force (N)")
-    ax.set_title(title or "cutting forces")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish(fig, ax, path, "force (N)", title or "cutting forces")
 
 
 def plot_knob_piezo(rec: dict, path: Path):
@@ -72,3 +78,36 @@ def plot_surface(y, before, after, path: Path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_burrs(series, burrs: dict, path, title=""):
+    """Fn with the band, each burr's window (shaded, from the vertical line) and the
+    tool's passage over its hard zone (hatched); the DMP controller's mode if logged."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.axhspan(*BAND_N, color="tab:green", alpha=0.2, label="band 9.8-10.5 N (§6.3)")
+    td, f = series["display.forces"]
+    ax.plot(td, f[:, 0], lw=0.7, color="tab:blue", label="Fn displayed")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, row in enumerate(burrs["per_burr"]):
+        if not row["reached"]:
+            continue
+        c = colors[(k + 1) % len(colors)]
+        ax.axvspan(row["t_reach_s"], row["t_window_end_s"], color=c, alpha=0.08)
+        t_out = row["t_leave_s"]
+        ax.axvspan(row["t_reach_s"], t_out if t_out is not None else td[-1], color=c,
+                   alpha=0.4, hatch="//", fill=False, lw=0)
+        st = row["settling_time_s"]
+        ax.axvline(row["t_reach_s"], color=c, lw=0.8)
+        ax.text(row["t_reach_s"], 0.98, (
+            f"#{k + 1} {row['height_um']:.0f} µm x{row['hardness']:.1f}\n"
+            f"settle {'-' if st is None else f'{st:.2f} s'}, in band "
+            f"{100 * row['time_in_band_fraction']:.0f} %"),
+            transform=ax.get_xaxis_transform(), va="top", fontsize=7, color=c)
+    if "controller.mode" in series:
+        tm, mode = series["controller.mode"]
+        ax2 = ax.twinx()
+        ax2.step(tm, mode[:, 0], where="post", lw=0.6, color="tab:gray", alpha=0.7)
+        ax2.set_ylabel("DMP controller mode", color="tab:gray")
+        ax2.set_ylim(-0.2, 8)
+        ax2.set_yticks([0, 1, 2, 3])
+    _finish(fig, ax, path, "normal force (N)", title or "burrs", legend="lower right")

@@ -134,7 +134,7 @@ def run_scenario(scenario: Scenario, out_dir, duration_s=None, progress=True) ->
     plots.plot_surface(cell.initial_surface.y, cell.initial_surface.heights,
                        surface_after.heights, out / "surface.png")
     if scenario.burrs:
-        plot_burrs(series, summary["burrs"], out / "burrs.png", title=f"{scenario.name}: burrs")
+        plots.plot_burrs(series, summary["burrs"], out / "burrs.png", title=f"{scenario.name}: burrs")
     return summary
 
 
@@ -200,48 +200,6 @@ def burr_metrics(scenario, series, tool_offset_y=HEXAPOD_Y_ORIGIN) -> dict:
     return {"window": "from the tool's lowest generator at the burr's front edge to the "
                       "next burr's (or the end of the run); metrics on display.forces Fn",
             "per_burr": per, "mean": mean}
-
-
-def plot_burrs(series, burrs: dict, path, title=""):
-    """Fn with the band, each burr's window (shaded, from the vertical line) and the
-    tool's passage over its hard zone (hatched); the DMP controller's mode if logged."""
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(10, 4))
-    ax.axhspan(*BAND_N, color="tab:green", alpha=0.2, label="band 9.8-10.5 N (§6.3)")
-    td, f = series["display.forces"]
-    ax.plot(td, f[:, 0], lw=0.7, color="tab:blue", label="Fn displayed")
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for k, row in enumerate(burrs["per_burr"]):
-        if not row["reached"]:
-            continue
-        c = colors[(k + 1) % len(colors)]
-        ax.axvspan(row["t_reach_s"], row["t_window_end_s"], color=c, alpha=0.08)
-        t_out = row["t_leave_s"]
-        ax.axvspan(row["t_reach_s"], t_out if t_out is not None else td[-1], color=c,
-                   alpha=0.4, hatch="//", fill=False, lw=0)
-        st = row["settling_time_s"]
-        ax.axvline(row["t_reach_s"], color=c, lw=0.8)
-        ax.text(row["t_reach_s"], 0.98, (
-            f"#{k + 1} {row['height_um']:.0f} µm x{row['hardness']:.1f}\n"
-            f"settle {'-' if st is None else f'{st:.2f} s'}, in band "
-            f"{100 * row['time_in_band_fraction']:.0f} %"),
-            transform=ax.get_xaxis_transform(), va="top", fontsize=7, color=c)
-    if "controller.mode" in series:
-        tm, mode = series["controller.mode"]
-        ax2 = ax.twinx()
-        ax2.step(tm, mode[:, 0], where="post", lw=0.6, color="tab:gray", alpha=0.7)
-        ax2.set_ylabel("DMP controller mode", color="tab:gray")
-        ax2.set_ylim(-0.2, 8)
-        ax2.set_yticks([0, 1, 2, 3])
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("normal force (N)")
-    ax.set_title(title or "burrs")
-    ax.legend(loc="lower right", fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def summarize(scenario, series, surface_before, surface_after, sim_time, wall_time, outcome) -> dict:

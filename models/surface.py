@@ -249,6 +249,21 @@ class CircleCutter:
         self._d = np.empty((2, w))
         self._m = np.empty((2, w), dtype=bool)
 
+    def _circle_into(self, out: np.ndarray, i0: int, nw: int, yc: float, zc: float) -> int:
+        """Circle of centre cell index (returned) on cells i0..i0+nw, from the table."""
+        s = (yc - self.y0) / self.dy
+        ic = math.floor(s)
+        q = int((s - ic) * self.SUBCELLS + 0.5)
+        if q == self.SUBCELLS:
+            ic += 1
+            q = 0
+        k = i0 - ic + self._k0
+        if 0 <= k and k + nw <= self._table.shape[1]:
+            np.add(self._table[q, k:k + nw], zc, out=out)
+        else:
+            self._circle_direct(out, i0, nw, yc, zc)
+        return ic
+
     def _circle_direct(self, out: np.ndarray, i0: int, nw: int, yc: float, zc: float):
         """Exact circle on cells i0..i0+nw (when the lines are too far apart for the table)."""
         u = self.y[i0:i0 + nw] - yc
@@ -306,29 +321,8 @@ class CircleCutter:
             self._views = (self._c[:, :nw], self._d[:, :nw], self._m[:, :nw])
         c, d, m = self._views
         # Circle of each line from the table (yc rounded to dy / SUBCELLS).
-        y0, dy, nq, k0 = self.y0, self.dy, self.SUBCELLS, self._k0
-        s = (yc_up - y0) / dy
-        ic_up = math.floor(s)
-        q = int((s - ic_up) * nq + 0.5)
-        if q == nq:
-            ic_up += 1
-            q = 0
-        k = i0 - ic_up + k0
-        if 0 <= k and k + nw <= self._table.shape[1]:
-            np.add(self._table[q, k:k + nw], zc_up, out=c[0])
-        else:
-            self._circle_direct(c[0], i0, nw, yc_up, zc_up)
-        s = (yc_btm - y0) / dy
-        ic_btm = math.floor(s)
-        q = int((s - ic_btm) * nq + 0.5)
-        if q == nq:
-            ic_btm += 1
-            q = 0
-        k = i0 - ic_btm + k0
-        if 0 <= k and k + nw <= self._table.shape[1]:
-            np.add(self._table[q, k:k + nw], zc_btm, out=c[1])
-        else:
-            self._circle_direct(c[1], i0, nw, yc_btm, zc_btm)
+        ic_up = self._circle_into(c[0], i0, nw, yc_up, zc_up)
+        ic_btm = self._circle_into(c[1], i0, nw, yc_btm, zc_btm)
         ic_up -= i0
         ic_btm -= i0
         hw = h[:, i0:i1]
