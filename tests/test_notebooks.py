@@ -36,7 +36,12 @@ def executed(path):
     return _CACHE[path]
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+#: notebooks whose execution takes over ~20 s on the project's 2-core machine
+SLOW = {"automatic_deburring.ipynb"}
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, id=p.name, marks=[pytest.mark.slow] if p.name in SLOW else [])
+                                  for p in NOTEBOOKS])
 def test_notebook_runs_and_its_checks_hold(path):
     nb = executed(path)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
@@ -57,3 +62,9 @@ def test_cell_tour_computes_what_it_says():
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
               if "image/png" in o.get("data", {})]
     assert len(images) == 1   # the force plot, shown inline: no backend forced on import
+    # the F/T sensor swapped for !NetFtRdt on the Net F/T emulator: the same exported
+    # ports, the wrench set on the emulator read back within one count, the stream stopped
+    assert "ft_sensor built by NetFtSensor instead of FtSensor" in text
+    assert "the same names and sizes as the simulated build: True" in text
+    counts = float(re.search(r"max \|read - set\| in counts: ([0-9.]+)", text).group(1))
+    assert counts <= 1.0 and "stream stopped: True" in text
