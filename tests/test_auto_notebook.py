@@ -11,19 +11,14 @@ import shutil
 
 import pytest
 # the explore notebooks' runner: reuses tests/test_notebooks.py's cached execution
-from test_explore_notebooks import _executed
+from test_explore_notebooks import executed_outputs
 
 NAME = "automatic_deburring.ipynb"
 
 
 @pytest.mark.slow
 def test_automatic_notebook_searches_selects_layers_and_reports_form_error():
-    pytest.importorskip("ipykernel")
-    nb = _executed(NAME)
-    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outputs if o.get("output_type") == "error"]
-    assert all(c.execution_count for c in nb.cells if c.cell_type == "code")
-    text = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
+    outputs, text = executed_outputs(NAME)
     # the state diagram: rendered by dot where it exists, else its graphviz text printed
     svgs = [o for o in outputs if "image/svg+xml" in o.get("data", {})]
     if shutil.which("dot"):

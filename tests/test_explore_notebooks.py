@@ -25,6 +25,17 @@ def _executed(name):
     return nb
 
 
+def executed_outputs(name):
+    """(outputs, stream text) of the executed notebook ``name`` once no cell failed and
+    every code cell ran (the shared checks of the notebook tests)."""
+    pytest.importorskip("ipykernel")
+    nb = _executed(name)
+    outputs = _outputs(nb)
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    assert all(c.execution_count for c in nb.cells if c.cell_type == "code")
+    return outputs, _stream(nb)
+
+
 def _outputs(nb):
     return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 

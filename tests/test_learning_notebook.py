@@ -8,20 +8,15 @@ import re
 
 import pytest
 # the explore notebooks' runner: reuses tests/test_notebooks.py's cached execution
-from test_explore_notebooks import _executed
+from test_explore_notebooks import executed_outputs
 
 NAME = "learning_dmps.ipynb"
 
 
 def test_learning_notebook_fits_stores_and_queries_dmps_inline():
-    pytest.importorskip("ipykernel")
-    nb = _executed(NAME)
-    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outputs if o.get("output_type") == "error"]
-    assert all(c.execution_count for c in nb.cells if c.cell_type == "code")
+    outputs, text = executed_outputs(NAME)
     images = [o for o in outputs if "image/png" in o.get("data", {})]
     assert len(images) >= 1            # plotted inline (%matplotlib inline), not to a file
-    text = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
     # what the cells printed agrees with what they assert
     assert float(re.search(r"reproduction RMSE: ([0-9.]+) µm", text).group(1)) < 10.0
     assert float(re.search(r"new goal: ([0-9.]+) µm", text).group(1)) < 100.0
