@@ -26,8 +26,9 @@ The backward-motion library is the seeded one of ``models.backward_motion.make_d
 (``BackwardDMPLibrary.from_dataset(seed=0)``, ~20 s to learn), cached once per process and
 in ``$XDG_CACHE_HOME/deburring-cell/`` (SQLite, ``models.dmp_database``).
 
-The after-scan (Appendix B format) comes from :func:`after_scan`; until ``models/scan.py``
-lands it samples the surface here.
+The after-scan (Appendix B format) is :func:`after_scan` (models/scan.py), with the
+scenario's process variability; ``summary`` reports its form error and flatness (std of
+each line along Y, thesis Appendix B) and ``write_outputs`` writes it as after_scan.csv.
 """
 from __future__ import annotations
 
@@ -47,8 +48,9 @@ from diagrams.signals import add_signal_loggers
 from diagrams.software import Built
 from models.backward_plan import plan_backward
 from models.force_limit import default_limit
-from models.form_error import form_error_stats
+from models.feed_rate_network import FEED_RANGE, FeedRateNetworks
 from models.grinding_force import RPM
+from models.scan import N_POSITIONS, SPACING, Scan, scan_from_surface, write_scan
 from models.supervisor_logic import CODE, NAME, STATES, ProcessPlan, state_graph_dot
 from models.surface import R_TOOL
 from systems.force_estimator import ForceEstimator
@@ -60,8 +62,8 @@ UNITS.update({
     "hexapod.pose_command": "m, m, m, rad, rad, rad",
     "spindle.speed_command": "rad/s",
 })
-#: Appendix B scan positions: 31 every 0.5 mm from 0 (thesis Appendix B)
-SCAN_POSITIONS = np.arange(31) * 0.5e-3
+#: Appendix B scans: 31 positions every 0.5 mm from the workpiece's start
+N_SCAN, SCAN_SPACING = N_POSITIONS, SPACING
 
 
 @dataclass
@@ -78,6 +80,7 @@ class AutoOptions:
     limit_scale: float = 1.1
     period_s: float = 0.0  # supervisor period (0: the time step)
     travel_clearance_mm: float = 2.0  # lift over the unknown profile (models.supervisor_logic)
+    load_percent: float = 0.0  # desired spindle load (%) of the feed network (0: constant feed)
 
 
 _LIBRARY = {}
@@ -125,8 +128,14 @@ def options_of(scenario) -> AutoOptions:
 
 
 def _with_process(scenario, o: AutoOptions):
-    """A copy of ``scenario`` whose process runs at the options' feed and speed."""
-    pr = dataclasses.replace(scenario.process, feed_rate_mm_per_s=o.feed_rate_mm_per_s,
+    """A copy of ``scenario`` whose process runs at the options' speed, with the hexapod's
+    set velocity at the fastest feed a pass may get: the options' feed, or the top of the
+    feed network's range (0.6 mm/s, §8.4) when it picks the feeds (the supervisor paces
+    every cut at its own feed, models/supervisor_logic.py)."""
+    v = o.feed_rate_mm_per_s
+    if o.load_percent > 0:
+        v = max(v, FEED_RANGE[1] * 1e3)
+    pr = dataclasses.replace(scenario.process, feed_rate_mm_per_s=v,
                              spindle_speed_rpm=o.spindle_speed_rpm)
     return dataclasses.replace(scenario, process=pr)
 
@@ -138,6 +147,18 @@ class Auto(Built):
 
     plan: ProcessPlan = None
     options: AutoOptions = None
+    scenario: object = None
+
+    def after_scan(self, root_context, series) -> Scan:
+        """The simulated after-scan of this run (:func:`after_scan`), with the scenario's
+        process variability (its ``"variability"`` seed stream) at the last pass's force."""
+        from diagrams.scenario import seed_for
+        from diagrams.world import process_variability
+
+        var = process_variability(self.scenario) if self.scenario is not None else None
+        seed = [seed_for(self.scenario, "variability"), 2] if var is not None else None
+        return after_scan(self.surface(root_context), self.initial_surface, variability=var,
+                          force_N=last_pass_force(series), seed=seed)
 
     @property
     def supervisor(self):
@@ -169,8 +190,7 @@ class Auto(Built):
         out = Path(out)
         write_state_graph(out / "supervisor_states.dot")
         auto_plots.write_auto_plots(self, series, root_context, out)
-        write_after_scan(self.surface(root_context), out / "after_scan.csv",
-                         self.initial_surface)
+        write_after_scan(self.after_scan(root_context, series), out / "after_scan.csv")
 
 
 def write_state_graph(path: Path) -> Path:
@@ -187,31 +207,46 @@ def write_state_graph(path: Path) -> Path:
     return path
 
 
-def after_scan(surface, positions=SCAN_POSITIONS):
-    """(y, h_up, h_btm) m at the Appendix B scan positions inside the surface. The
-    simulated "after" scan; to be pointed at models/scan.py (issue 7 part 4)."""
-    y = np.asarray(positions, float)
-    y = y[(y >= surface.y0 - 1e-12) & (y <= surface.y_end + 1e-12)]
-    h = surface.resample_at(y)
-    return y, h[0], h[1]
+def scan_count(surface, spacing: float = SCAN_SPACING) -> int:
+    """How many Appendix B scan positions (every 0.5 mm from the workpiece's start, at most
+    31) lie on ``surface``."""
+    n = int(math.floor((surface.y_end - surface.y0) / spacing + 1e-9)) + 1
+    return max(1, min(N_SCAN, n))
 
 
-def write_after_scan(surface, path: Path, before=None):
-    """The after-scan in the Appendix B CSV layout (mm): y_pos, [zb_up, zb_btm,] za_up, za_btm."""
-    y, up, btm = after_scan(surface)
-    cols = ["y_pos"]
-    data = [y * 1e3]
-    if before is not None:
-        _, bu, bb = after_scan(before, y)
-        cols += ["zb_up", "zb_btm"]
-        data += [bu * 1e3, bb * 1e3]
-    cols += ["za_up", "za_btm"]
-    data += [up * 1e3, btm * 1e3]
-    lines = ["# simulated surface scan before/after automatic deburring (Appendix B layout); "
-             "heights in mm", ",".join(cols)]
-    for row in np.column_stack(data):
-        lines.append(",".join(f"{v:.4f}" for v in row))
-    Path(path).write_text("\n".join(lines) + "\n")
+def last_pass_force(series) -> float:
+    """Largest estimated normal force (N) of the last cutting pass (GRIND or CLEANING
+    span) in the logged series; 0 without one. The tilt rattle of the after-scan scales
+    with it (models/process_variability.py)."""
+    cut = [(a, b) for a, b, n in state_spans(series) if n in ("GRIND", "CLEANING")]
+    if not cut or "display.forces" not in series:
+        return 0.0
+    t, f = series["display.forces"]
+    a, b = cut[-1]
+    sel = (t >= a) & (t <= b)
+    return float(f[sel, 0].max()) if sel.any() else 0.0
+
+
+def after_scan(surface, before=None, *, variability=None, force_N: float = 0.0,
+               seed=None) -> Scan:
+    """The simulated "after" scan (models/scan.scan_from_surface, thesis Appendix B: every
+    0.5 mm from the workpiece's start, both lines, 1 µm resolution) of ``surface``, with
+    ``before`` lines; with a ``variability`` model (models/process_variability.py) the
+    tilt rattle of a pass at ``force_N`` is added, drawn from ``seed``."""
+    kw = {}
+    if variability is not None:
+        kw = {"line_scatter_m": variability.line_scatter(force_N),
+              "rng": np.random.default_rng(seed)}
+    return scan_from_surface(surface, surface.y0, scan_count(surface), SCAN_SPACING,
+                             before=before, **kw)
+
+
+def write_after_scan(scan: Scan, path: Path) -> Path:
+    """The after-scan in the Appendix B CSV layout (models/scan.write_scan: y_pos_mm,
+    zb_up_mm, zb_btm_mm, za_up_mm, za_btm_mm), readable by ``deburr scan-report``."""
+    write_scan(path, scan, comment="simulated surface before/after automatic deburring "
+                                   "(deburring-cell)")
+    return Path(path)
 
 
 def build_auto(scenario, options: AutoOptions | None = None, library="default") -> Auto:
@@ -230,6 +265,23 @@ def build_auto(scenario, options: AutoOptions | None = None, library="default") 
         bp = plan_backward(library, start, goal, y_range, z_range)
         return bp.waypoints, {"source": bp.source, "entry_id": bp.entry_id}
 
+    tool, loop = m.tool, 1.0 / m.contact_stiffness
+
+    def residual(fn, ft):
+        # where a cut at (Fn, Ft) leaves the material above the tool's lowest generator:
+        # the deflection of the line deflected most (btm, farther from the holder) plus
+        # the structural loop's give (§7.1): the top of what a later pass can meet
+        _, dz_btm, _, _ = tool.deflection(fn, ft)
+        return dz_btm + loop * fn
+
+    feed_for = None
+    if o.load_percent > 0:
+        nets = FeedRateNetworks.load_default()
+
+        def feed_for(depth):
+            # §9.5: the feed that gives the desired load at the layer's depth and speed
+            return nets.feed_rate(o.load_percent, depth, o.spindle_speed_rpm)
+
     s = m.surface
     y_end = o.end_y_mm * 1e-3 if o.end_y_mm > 0 else s.y_end
     plan = ProcessPlan(
@@ -239,7 +291,7 @@ def build_auto(scenario, options: AutoOptions | None = None, library="default") 
         spindle_speed=o.spindle_speed_rpm * RPM, feed=o.feed_rate_mm_per_s * 1e-3,
         process=o.process, cleaning_pass=bool(o.cleaning_pass),
         tool_offset=(m.tool_offset_y, m.tool_offset_z), tool_radius=R_TOOL,
-        limit_scale=o.limit_scale, backward=backward,
+        limit_scale=o.limit_scale, backward=backward, residual=residual, feed_for=feed_for,
         travel_clearance=o.travel_clearance_mm * 1e-3,
         y_edge=float(s.y0 + m.geometry.y_wp0),
         time_limit=scenario.duration_s)
@@ -283,7 +335,7 @@ def build_auto(scenario, options: AutoOptions | None = None, library="default") 
     info = {"kind": "auto", **dataclasses.asdict(o),
             "states": {name: code for code, name, _ in STATES}}
     return Auto(diagram=diagram, cell=cell, loggers=loggers, controller=sup, info=info,
-                plan=plan, options=o)
+                plan=plan, options=o, scenario=scenario)
 
 
 def _levels_summary(plan, mem):
@@ -308,8 +360,9 @@ def auto_summary(auto: Auto, ctx, series) -> dict:
     else:
         outcome = f"incomplete: still in {mem.state} at {ctx.get_time():.1f} s"
     surf = auto.surface(ctx)
-    y, up, btm = after_scan(surf)
-    fe = form_error_stats(up, btm, y).in_um()
+    scan = auto.after_scan(ctx, series)
+    fe = scan.form_error().in_um()
+    flat = [float(np.std(line) * 1e6) for line in scan.after]
     target_h = auto.target_height(ctx) if math.isfinite(mem.z_target) else float("nan")
     ground = (surf.heights < auto.initial_surface.heights - 1e-9).all(axis=0)
     dev = {}
@@ -328,6 +381,8 @@ def auto_summary(auto: Auto, ctx, series) -> dict:
         "process": plan.process,
         "layers_um": [round(d * 1e6, 3) for d, _, k in mem.used if k == "layer"],
         "layers_selected_um": [round(d * 1e6, 3) for d in mem.selected],
+        "feed_rates_mm_per_s": [round(v * 1e3, 4) for v in mem.feeds],
+        "load_percent_target": auto.options.load_percent or None,
         "passes_started": [{"kind": k, "depth_um": round(d * 1e6, 3), "level_mm": round(v * 1e3, 4)}
                            for d, v, k in mem.used],
         "peak_um": mem.peak * 1e6 if math.isfinite(mem.peak) else None,
@@ -336,13 +391,17 @@ def auto_summary(auto: Auto, ctx, series) -> dict:
         "force_limit_N": _levels_summary(plan, mem),
         "force_limit_rule": "Table 8.3 max resultant, planes per depth row, linear in depth, "
                             f"clamped to the table's box, x{plan.limit_scale:g} "
-                            "(models/force_limit.py)",
+                            "(models/force_limit.py), at the depth of cut the tool meets "
+                            "(the layer or the material map's residual and faces, "
+                            "models/supervisor_logic.py)",
         "max_force_over_limit": float(mem.max_force_over_limit),
+        "deepest_cut_met_um": float(mem.depth_met_max * 1e6),
         "max_resultant_force_estimated_N": float(f_res.max()),
         "excessive_force_events": int(mem.excessive),
         "collisions": int(mem.collisions),
         "outcome": outcome,
         "form_error_um": {k: fe[k] for k in ("n", "max", "mean", "var")},
+        "flatness_um": {"up": flat[0], "btm": flat[1]},
         "target_height_mm": target_h * 1e3 if math.isfinite(target_h) else None,
         "surface_vs_target": dev,
         "touch_start_mm": mem.z_touch_start * 1e3,

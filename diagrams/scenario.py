@@ -108,7 +108,8 @@ class AutoDeburr:
     ``depth_of_cut_um``: target line below the lower touch; ``feed_rate_mm_per_s`` and
     ``spindle_speed_rpm`` replace ``process``'s (the hexapod's set velocity is the feed);
     ``last_layer_um``: the last layer's depth (0: §9.4's rule alone); ``end_y_mm``: P_end
-    (0: the workpiece's end); ``limit_scale``: on the Table 8.3 force limit."""
+    (0: the workpiece's end); ``limit_scale``: on the Table 8.3 force limit;
+    ``load_percent``: the desired spindle load for the feed-rate network (§9.5)."""
 
     process: str = "layers"
     depth_of_cut_um: float = _r(50.0, 0.0, 1000.0)
@@ -119,6 +120,9 @@ class AutoDeburr:
     end_y_mm: float = _r(0.0, 0.0, 200.0)
     limit_scale: float = _r(1.1, 0.5, 2.0)
     travel_clearance_mm: float = _r(2.0, 0.1, 10.0)
+    load_percent: float = _r(0.0, 0.0, 100.0, "desired spindle load (eq. 7.4) the feed-rate "
+                             "network picks each layer's feed for (§9.5); 0: every pass at "
+                             "feed_rate_mm_per_s")
 
 
 @dataclass

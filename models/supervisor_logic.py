@@ -40,10 +40,23 @@ is that minus the tool offsets):
    the limit, a layer that cannot be cut within the limit, or a process-time limit; the
    reason is kept.
 
-Excessive force: the resultant of the estimated (Fn, Ft) above the limit of the pass's
-depth of cut (models/force_limit.ForceLimit x ``limit_scale``). Force above it is
+Excessive force: the resultant of the estimated (Fn, Ft) above the limit of the depth of
+cut the tool meets (models/force_limit.ForceLimit x ``limit_scale``). Force above it is
 avoided: the ramp step starts on the first sample above ``guard`` x limit (0.98: the
 reaction takes the estimator's and the supervisor's tick, docs/assumptions.md).
+
+The depth of cut the tool meets is not the layer's nominal size once the material has
+been cut before: a pass leaves it where the deflected tool was (§7.1: the deflection
+follows the interaction force), so the next layer meets its own size plus what the pass
+above left, and a ramp step leaves a face one step plus that residual high. The
+supervisor keeps a **material map** (``Memory.material``, heights of the material's top
+in ``ProcessPlan.map_cell`` bins along Y, m; +inf where no pass has been): every tick of a
+pass it records the level of the tool's lowest generator plus ``ProcessPlan.residual(Fn,
+Ft)`` (the deflection of the tool and the structural loop at the measured forces; the
+level alone without contact, an upper bound), and the limit is taken at the largest of
+the pass's nominal depth and the map's material above the pass level within one tool
+radius ahead (the part of the profile the tool's circle can reach). Without a
+``residual`` model the map is off and every pass is limited at its nominal depth.
 """
 from __future__ import annotations
 
@@ -77,6 +90,9 @@ STATES = (
     (15, "SAFE_STOP", "tool up, piezo home, spindle down; reason kept"),
 )
 CODE = {name: code for code, name, _ in STATES}
+#: states whose moves go at the pass's feed (Memory.out is paced toward Memory.cmd)
+PACED = frozenset(("TOUCH_START", "TOUCH_END", "TOUCHING", "SEARCH", "RAMP_STEP", "GRIND",
+                   "CLEANING"))
 NAME = {code: name for code, name, _ in STATES}
 
 #: (from, to, condition)
@@ -204,6 +220,13 @@ class ProcessPlan:
     backward: Callable | None = None
     force_limit: ForceLimit | None = None
     y_edge: float | None = None  # front edge of the workpiece (m; None: y_start)
+    #: (Fn, Ft) N -> m: height above the tool's lowest generator at which a cut at those
+    #: forces leaves the material (tool + structural-loop deflection, §7.1); None: no map
+    residual: Callable | None = None
+    map_cell: float = 0.1e-3  # m, bin of the material map (module docstring)
+    #: layer depth (m) -> feed (m/s): the feed-rate network of §9.5 at the desired load
+    #: and speed; None: every pass at ``feed``
+    feed_for: Callable | None = None
 
     @property
     def front(self) -> float:
@@ -218,9 +241,18 @@ class ProcessPlan:
         if not self.depth_of_cut >= 0:
             raise ValueError(f"depth_of_cut: expected >= 0 m, got {self.depth_of_cut!r}")
 
-    def limit(self, depth: float) -> float:
+    def limit(self, depth: float, feed: float | None = None) -> float:
+        """Excessive-force limit (N) at a depth of cut (m) and feed (m/s; None: ``feed``)."""
         fl = self.force_limit or default_limit()
-        return self.limit_scale * fl.limit(depth, self.spindle_speed, self.feed)
+        return self.limit_scale * fl.limit(depth, self.spindle_speed,
+                                           self.feed if feed is None else feed)
+
+    def pass_feed(self, kind: str, depth: float) -> float:
+        """Feed (m/s) of a pass: a layer's from ``feed_for`` (§9.5), else ``feed`` (the
+        search, the touches and the cleaning pass run at the set feed, as in §8.2)."""
+        if kind == "layer" and self.feed_for is not None:
+            return float(self.feed_for(depth))
+        return self.feed
 
 
 @dataclass(frozen=True)
@@ -263,6 +295,14 @@ class Memory:
     size_cap: tuple = (450e-6, 300e-6, 150e-6)  # layer sizes still allowed
     used: tuple = ()  # (depth m, level m, kind) of every pass started, in order
     selected: tuple = ()  # the layers of the selection at LAYER_SELECT (§9.4)
+    material: tuple = ()  # material map: top height per bin (m, +inf unknown; () off)
+    depth_met_max: float = 0.0  # largest depth of cut met (m) the limit was taken at
+    met_cache: tuple = field(default=(), compare=False)  # (bin, dir, level, depth met)
+    material_before: tuple = ()  # the map when the current pass began
+    out: tuple = ()  # the pose command sent: ``cmd`` approached at ``feed`` while cutting
+    feed: float = math.nan  # m/s, of the current pass
+    feeds: tuple = ()  # m/s, of every pass started (as ``used``)
+    pass_top: tuple = ()  # highest record per bin in the current pass (-inf: none)
 
     def __deepcopy__(self, memo):
         # immutable all the way down (numbers, strings, tuples): Drake's clone of the
@@ -282,11 +322,67 @@ class SupervisorLogic:
         self.rule = CollisionRule(rate=plan.collision_rate, window=plan.collision_window,
                                   time_step=self.dt)
         self._ty, self._tz = plan.tool_offset
+        self._fn = self._ft = 0.0
+        # the map spans the passes' reach: the front edge and P_end, one tool diameter out
+        self._map_y0 = plan.front - 2.0 * plan.tool_radius
+        self._map_n = int(math.ceil((plan.y_end + 2.0 * plan.tool_radius - self._map_y0)
+                                    / plan.map_cell)) + 1
+        self._reach = max(1, int(plan.tool_radius / plan.map_cell))
+        # the tool circle's height above its lowest generator k bins ahead: material there
+        # is met only above this sag
+        r = plan.tool_radius
+        self._sag = tuple(r - math.sqrt(max(r * r - (k * plan.map_cell) ** 2, 0.0))
+                          for k in range(self._reach + 1))
 
     # ---------------------------------------------------------------- helpers
     def initial(self, pose0) -> Memory:
+        material = (math.inf,) * self._map_n if self.plan.residual is not None else ()
         return Memory(cmd=tuple(float(v) for v in pose0), history=((0.0, "PREPARE"),),
-                      size_cap=tuple(sorted(self.plan.layer_sizes, reverse=True)))
+                      size_cap=tuple(sorted(self.plan.layer_sizes, reverse=True)),
+                      material=material, material_before=material,
+                      pass_top=(-math.inf,) * len(material),
+                      out=tuple(float(v) for v in pose0), feed=self.plan.feed)
+
+    def _bin(self, y: float) -> int:
+        return min(max(int(round((y - self._map_y0) / self.plan.map_cell)), 0), self._map_n - 1)
+
+    def depth_met(self, m: Memory, y: float) -> float:
+        """Depth of cut (m) the tool's circle meets ahead of ``y`` at the pass level by the
+        map (module docstring): the largest material height above the level less the
+        circle's sag, over the bins one to ``tool_radius`` ahead (the bin under the tool
+        holds this pass's own record); 0 where the map knows nothing."""
+        mat = m.material
+        if not mat:
+            return 0.0
+        i, d, n = self._bin(y), (1 if m.direction > 0 else -1), self._map_n
+        key = (i, d, m.level)
+        if m.met_cache[:3] == key:  # bins ahead change only when the tool moves on
+            return m.met_cache[3]
+        best = -math.inf
+        for k in range(1, self._reach + 1):
+            j = i + d * k
+            if j < 0 or j >= n:
+                break
+            v = mat[j] - self._sag[k]
+            if best < v < math.inf:  # +inf: no pass has been there
+                best = v
+        met = best - m.level if best > -math.inf else 0.0
+        object.__setattr__(m, "met_cache", key + (met,))  # a cache, not part of the record
+        return met
+
+    def _record(self, m: Memory, y: float, z: float) -> Memory:
+        """The material the tool leaves at ``y`` after this tick (module docstring). A bin
+        keeps the highest record of the current pass (the material varies within a bin;
+        the limit wants its top) and the lower of that and what the earlier passes left."""
+        if not m.material:
+            return m
+        h = z + self.plan.residual(self._fn, self._ft) if self._fn > self.plan.touch_force else z
+        i = self._bin(y)
+        if h <= m.pass_top[i] + 1e-7:  # (0.1 um: noise does not rebuild the map each tick)
+            return m
+        v = min(m.material_before[i], h)
+        return replace(m, pass_top=m.pass_top[:i] + (h,) + m.pass_top[i + 1:],
+                       material=m.material[:i] + (v,) + m.material[i + 1:])
 
     def _pose(self, m: Memory, y: float, z: float) -> tuple:
         c = list(m.cmd)
@@ -304,6 +400,8 @@ class SupervisorLogic:
                        t_process_end=t)
 
     def _arrived(self, m, y, z):
+        if m.out and m.out != m.cmd:  # the paced command is still on its way
+            return False
         cy, cz = m.cmd[1] + self._ty, m.cmd[2] + self._tz
         return abs(y - cy) <= ARRIVED and abs(z - cz) <= ARRIVED
 
@@ -312,7 +410,33 @@ class SupervisorLogic:
              forces, speed: float, load_percent: float, piezo_pos: float,
              f_old: float = 0.0) -> Memory:
         """One tick: the record after it (``m`` itself if nothing changed). ``f_old``: the
-        normal force ``collision_window`` ago (the caller keeps the window)."""
+        normal force ``collision_window`` ago (the caller keeps the window). ``Memory.out``
+        is the pose command to send."""
+        return self._pace(self._step(m, t, pose, hex_status, ft_status, forces, speed,
+                                     load_percent, piezo_pos, f_old))
+
+    def _pace(self, m: Memory) -> Memory:
+        """Move the sent command ``out`` toward the goal ``cmd``: at the pass's feed along
+        the straight line while touching, cutting and stepping (the hexapod's set velocity
+        is the fastest feed; §9.5 picks a feed per pass), at once otherwise (the hexapod
+        moves there at its set velocity)."""
+        out, cmd = m.out, m.cmd
+        if out == cmd:
+            return m
+        if m.state not in PACED or not out:
+            return replace(m, out=cmd)
+        dy, dz = cmd[1] - out[1], cmd[2] - out[2]
+        d = math.hypot(dy, dz)
+        s = (m.feed if math.isfinite(m.feed) else self.plan.feed) * self.dt
+        if d <= s:
+            return replace(m, out=cmd)
+        k = s / d
+        o = list(cmd)
+        o[1], o[2] = out[1] + k * dy, out[2] + k * dz
+        return replace(m, out=tuple(o))
+
+    def _step(self, m, t, pose, hex_status, ft_status, forces, speed, load_percent,
+              piezo_pos, f_old):
         p = self.plan
         y, z = pose[1] + self._ty, pose[2] + self._tz
         fn, ft = forces[0], forces[1]
@@ -329,7 +453,7 @@ class SupervisorLogic:
             return self.safe_stop(m, t, f"hexapod refused the command {np.round(m.cmd[:3], 6).tolist()} m in {st}", y, z)
         if t > p.time_limit:
             return self.safe_stop(m, t, f"process time limit {p.time_limit:g} s reached in {st}", y, z)
-        self._fn = fn
+        self._fn, self._ft = fn, ft
         if t > 5 * self.dt * self.rule.n and fn - old > self.rule.threshold and st != "RAMP_STEP":
             # (in RAMP_STEP the tool is already retracting from the rise)
             m = replace(m, collisions=m.collisions + 1)
@@ -441,9 +565,11 @@ class SupervisorLogic:
         """Plan the move to the start of a pass (backward motion, or a zigzag turn)."""
         p = self.plan
         ys = self._pass_start(m, level, direction)
-        m = replace(m, pass_kind=kind, level=level, nominal_level=level, pass_depth=depth,
+        feed = p.pass_feed(kind, depth)
+        m = replace(m, feed=feed, feeds=m.feeds + (feed,), pass_kind=kind, level=level, nominal_level=level, pass_depth=depth,
                     direction=direction, pass_end_y=self._pass_end(m, level, direction),
-                    steps_in_pass=0, used=m.used + ((depth, level, kind),))
+                    steps_in_pass=0, used=m.used + ((depth, level, kind),),
+                    material_before=m.material, pass_top=(-math.inf,) * len(m.material))
         if p.process == "zigzag" and kind != "search" and m.state in ("GRIND", "LAYER_SELECT",
                                                                      "TOUCHING", "CLEANING"):
             wps = ((ys, z), (ys, level))
@@ -485,6 +611,7 @@ class SupervisorLogic:
 
     def _s_touching(self, m, t, y, z, f, speed, piezo):
         p = self.plan
+        m = self._record(m, y, z)
         if self._fn > p.touch_force:
             m = self._go(m, self._grind_state(m.pass_kind), t, passes=m.passes + 1)
             return m
@@ -494,10 +621,13 @@ class SupervisorLogic:
 
     def _s_search(self, m, t, y, z, f, speed, piezo):
         p = self.plan
-        lim = p.limit(m.pass_depth)
-        m = replace(m, max_force_over_limit=max(m.max_force_over_limit, f / lim))
+        depth = max(m.pass_depth, self.depth_met(m, y))
+        lim = p.limit(depth, m.feed if math.isfinite(m.feed) else None)
+        m = replace(m, max_force_over_limit=max(m.max_force_over_limit, f / lim),
+                    depth_met_max=max(m.depth_met_max, depth))
         if f > p.guard * lim:
             return self._ramp(m, t, y, z)
+        m = self._record(m, y, z)
         if self._arrived(m, y, z):
             return self._pass_done(m, t, y, z)
         return m

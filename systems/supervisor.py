@@ -72,8 +72,8 @@ class Supervisor(LeafSystem):
         if new is m:
             return
         state.get_mutable_abstract_state(0).set_value(new)
-        if new.cmd != m.cmd:
-            state.get_mutable_discrete_state(0).set_value(np.array(new.cmd))
+        if new.out != m.out:
+            state.get_mutable_discrete_state(0).set_value(np.array(new.out))
         if new.piezo != m.piezo:
             state.get_mutable_discrete_state(1).set_value([new.piezo * VOLTS_PER_METRE])
         if new.spindle != m.spindle:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from diagrams.auto import build_auto, state_spans
+from diagrams.auto import build_auto, last_pass_force, state_spans
 from diagrams.scenario import AutoDeburr, load_scenario
 from models.layers import RAMP_STEP, STANDOFF
 from models.supervisor_logic import CODE
@@ -118,10 +118,6 @@ def test_force_never_above_the_limit(peak_run, small_runs):
         assert np.hypot(f[:, 0], f[:, 1]).max() <= cap
 
 
-@pytest.mark.xfail(strict=True, reason="known: on the small wall the repeated 150 um layer "
-                   "meets step faces whose force transients exceed 98 % of the limit four "
-                   "times (safe stop 'layer ... could not be cut within the force limit'); "
-                   "see the report / benchmarks/RESULTS.md")
 def test_small_wall_completes_on_the_target_line(small_runs):
     a, ctx, series = small_runs[True]
     m = a.memory(ctx)
@@ -130,14 +126,23 @@ def test_small_wall_completes_on_the_target_line(small_runs):
     assert s["outcome"] == "completed" and s["collisions"] == 0
     # every cell ground along the passes lies within [-20, +70] um of the target line:
     # the tool deflection leaves up to the Table 8.1 form errors (57-66.5 um) above it
+    # every cell ground along the passes lies within what the last pass's largest force
+    # explains: above the target by at most the btm line's deflection plus the structural
+    # loop's give (the material a deflected tool leaves, §7.1), below it by at most the
+    # piezo's compression under that force (the E-610 servo overshoots as the load drops)
     dev = s["surface_vs_target"]
-    assert dev["max_above_um"] <= 70.0 and dev["max_below_um"] <= 20.0
+    mod = a.cell.models
+    f_last = last_pass_force(series)
+    assert 1.0 < f_last < a.plan.limit(a.plan.layer_sizes[0])
+    _, dz_btm, _, _ = mod.tool.deflection(f_last, f_last / 3)
+    above = dz_btm + f_last / mod.contact_stiffness
+    below = f_last / mod.piezo.stiffness
+    assert 0.0 < dev["max_above_um"] <= above * 1e6, (dev, above)
+    assert dev["max_below_um"] <= below * 1e6, (dev, below)
+    assert dev["mean_um"] > 0.0  # on the whole the deflected tool leaves material
+    assert s["layers_um"][0] == 300.0 and s["feed_rates_mm_per_s"][0] == pytest.approx(0.2)
 
 
-@pytest.mark.xfail(strict=True, reason="known: on the small wall the repeated 150 um layer "
-                   "meets step faces whose force transients exceed 98 % of the limit four "
-                   "times (safe stop 'layer ... could not be cut within the force limit'); "
-                   "see the report / benchmarks/RESULTS.md")
 def test_cleaning_pass_lowers_the_form_error(small_runs):
     fe = {}
     for clean, (a, ctx, series) in small_runs.items():

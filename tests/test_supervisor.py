@@ -97,3 +97,81 @@ def test_fast_force_rise_is_a_collision():
 
 def test_piezo_voltage_map_is_the_e610_servo_range():
     assert 1e-3 * VOLTS_PER_METRE == pytest.approx(10.0)  # 0-10 V = 0-1 mm (§3.2)
+
+
+# ------------------------------------------------------------------ the material map
+def _map_logic(residual=lambda fn, ft: 10e-6 * fn):
+    plan = ProcessPlan(y_start=0.5e-3, y_end=4e-3, residual=residual)
+    lg = SupervisorLogic(plan, 1e-3)
+    return lg, lg.initial(np.zeros(6))
+
+
+def _set_map(lg, m, heights: dict, **kw):
+    mat = list(m.material)
+    for y, h in heights.items():
+        mat[lg._bin(y)] = h
+    import dataclasses
+    return dataclasses.replace(m, material=tuple(mat), **kw)
+
+
+def test_depth_met_sees_a_face_ahead_through_the_tool_circle():
+    lg, m = _map_logic()
+    r = lg.plan.tool_radius
+    # a face 300 um above the pass level at y = 2 mm; unknown (never passed) elsewhere
+    m = _set_map(lg, m, {2.0e-3: 300e-6}, level=0.0, direction=1.0)
+    for x in (0.3e-3, 0.6e-3, 1.0e-3):
+        sag = r - math.sqrt(r * r - x * x)  # the circle's height x ahead of its bottom
+        assert lg.depth_met(m, 2.0e-3 - x) == pytest.approx(300e-6 - sag, abs=1e-9)
+    assert lg.depth_met(m, 2.0e-3 - 1.2 * r) == 0.0  # beyond the circle's reach
+    assert lg.depth_met(m, 2.0e-3) == 0.0  # the bin under the tool is this pass's own
+    # a -Y pass looks the other way
+    import dataclasses
+    back = dataclasses.replace(m, direction=-1.0, met_cache=())
+    assert lg.depth_met(back, 2.5e-3) == pytest.approx(300e-6 - (r - math.sqrt(r * r - 0.25e-6)),
+                                                       abs=1e-9)
+    assert lg.depth_met(back, 1.5e-3) == 0.0
+
+
+def test_the_limit_follows_the_depth_the_tool_meets():
+    # a 150 um layer meeting a 300 um face is limited at the 300 um row of Table 8.3
+    lg, m = _map_logic()
+    p = lg.plan
+    m = _set_map(lg, m, {2.0e-3: 300e-6}, level=0.0, direction=1.0, pass_depth=150e-6,
+                 state="GRIND", pass_kind="layer", pass_end_y=4e-3)
+    lg._fn = lg._ft = 0.0
+    far = lg._s_grind(m, 1.0, 0.5e-3, 0.0, 0.0, 0.0, 0.0)
+    assert far.depth_met_max == pytest.approx(150e-6)
+    near = lg._s_grind(m, 1.0, 2.0e-3 - 0.1e-3, 0.0, 0.0, 0.0, 0.0)
+    assert near.depth_met_max > 290e-6
+    f = 0.99 * p.guard * p.limit(near.depth_met_max)
+    assert f > p.guard * p.limit(150e-6)  # excessive for the nominal layer ...
+    lg._fn = f
+    stay = lg._s_grind(m, 1.0, 2.0e-3 - 0.1e-3, 0.0, f, 0.0, 0.0)
+    assert stay.state == "GRIND"  # ... but not for the face it meets
+    assert lg._s_grind(m, 1.0, 0.5e-3, 0.0, f, 0.0, 0.0).state == "RAMP_STEP"
+
+
+def test_the_map_keeps_the_top_of_a_pass_and_the_lowest_of_passes():
+    lg, m = _map_logic()
+    import dataclasses
+    y = 1.0e-3
+    m = dataclasses.replace(m, material_before=m.material, pass_top=(-math.inf,) * len(m.material))
+    lg._fn, lg._ft = 5.0, 5.0 / 3  # in contact: level + 50 um of deflection
+    m1 = lg._record(m, y, 0.1e-3)
+    assert m1.material[lg._bin(y)] == pytest.approx(0.15e-3)
+    lg._fn = 2.0  # lower force later in the same bin: the pass's top stays
+    m2 = lg._record(m1, y + 1e-6, 0.1e-3)
+    assert m2.material[lg._bin(y)] == pytest.approx(0.15e-3)
+    # a later pass higher up cannot raise what an earlier one left ...
+    m3 = dataclasses.replace(m2, material_before=m2.material,
+                             pass_top=(-math.inf,) * len(m2.material))
+    lg._fn = 0.0  # ... and one in the air bounds the material by its level
+    assert lg._record(m3, y, 0.3e-3).material[lg._bin(y)] == pytest.approx(0.15e-3)
+    assert lg._record(m3, y, 0.12e-3).material[lg._bin(y)] == pytest.approx(0.12e-3)
+
+
+def test_without_a_residual_model_the_map_is_off():
+    lg = SupervisorLogic(ProcessPlan(y_start=0.5e-3, y_end=4e-3), 1e-3)
+    m = lg.initial(np.zeros(6))
+    assert m.material == () and lg.depth_met(m, 1e-3) == 0.0
+    assert lg._record(m, 1e-3, 0.0) is m

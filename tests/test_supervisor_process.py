@@ -59,7 +59,7 @@ def run(process, wall=0.6e-3, t_max=3000.0):
     ring = [0.0] * lg.rule.n
     t, k, peak_ratio = 0.0, 0, 0.0
     while t < t_max and m.state not in ("DONE", "SAFE_STOP"):
-        f = cell.step(m.cmd, m.piezo)
+        f = cell.step(m.out, m.piezo)  # the paced command (Memory.out)
         m = lg.step(m, t, cell.pose, 0.0, 0.0, [f, 0.0], plan.spindle_speed, 0.0, cell.piezo,
                     ring[k % lg.rule.n])
         ring[k % lg.rule.n] = f
