@@ -16,9 +16,17 @@ drivers:
   piezo: !NiDaqPiezo {device: Dev1, channels: {command: ao0, position_monitor: ai0, amplifier_monitor: ai1}}
   knob: !NiDaqKnob {device: Dev1, channels: {encoder: ctr0, torque_sensor: ai2, motor: ao1}}
   spindle: !NiDaqSpindle {device: Dev1, channels: {speed_command: ao2, speed_monitor: ai3, load_current: ai4}}
-watchdog: {max_late_ms: 5.0}
-realtime_rate: 1.0
+watchdog: {max_late_ms: 5.0, max_late_ticks_per_s: 100}
+pacing: !DaqClock {device: Dev1, rate_hz: 1000, channel: ai7}   # or !RealtimeRate {rate: 1.0}
 ```
+
+``pacing`` (a tagged union, systems/hardware/pacing.py): ``!RealtimeRate {rate: 1.0}``
+(the default: Drake's ``set_target_realtime_rate``) or ``!DaqClock {device, rate_hz,
+channel, source, timeout_ms, emulated}``: one tick per edge of that DAQ's hardware-timed
+sample clock (NI-DAQmx hardware-timed single point on ``channel``, a spare analog input;
+``source`` "" = the device's timebase, or a terminal such as ``/Dev1/PFI0`` for an
+external clock); ``rate_hz`` must be the scenario's control rate. Ticks that run after
+their clock edge count against ``watchdog.max_late_ticks_per_s``.
 
 ``counts_per_force`` / ``counts_per_torque`` left at 0 are read from the box's
 ``netftapi2.xml`` over HTTP (``cfgcpf``, ``cfgcpt``, ``cfgfu``, ``cfgtu``; ATI manual
@@ -30,6 +38,7 @@ import json
 import signal
 import threading
 import time
+import typing
 import urllib.request
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -53,6 +62,30 @@ class CellFileError(ValueError):
 @dataclass
 class WatchdogConfig:
     max_late_ms: float = 5.0  # docs/assumptions.md (A92)
+    max_late_ticks_per_s: int = 100  # DAQ-clocked runs only; docs/assumptions.md (A158)
+
+
+@dataclass
+class RealtimeRate:
+    """Pace with Drake's ``Simulator.set_target_realtime_rate(rate)``."""
+
+    rate: float = 1.0
+
+
+@dataclass
+class DaqClock:
+    """One tick per sample clock edge of the DAQ ``device`` (systems/hardware/pacing.py);
+    ``emulated``: the in-process fake DAQ's clock (diagrams/emulators/daq.py)."""
+
+    device: str = "Dev1"
+    rate_hz: float = 1000.0
+    channel: str = "ai7"  # a spare analog input owns the timed task; docs/assumptions.md (A159)
+    source: str = ""
+    timeout_ms: float = 100.0  # no edge within it: the clock stopped; docs/assumptions.md (A160)
+    emulated: bool = False
+
+
+Pacing = typing.Union[RealtimeRate, DaqClock]
 
 
 @dataclass
@@ -60,7 +93,7 @@ class CellFile:
     name: str = "cell"
     drivers: Dict[str, drv_tags.DriverConfig] = field(default_factory=dict)
     watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
-    realtime_rate: float = 1.0
+    pacing: Pacing = field(default_factory=RealtimeRate)
 
 
 def load_cell_file(path) -> CellFile:
@@ -81,8 +114,17 @@ def load_cell_file(path) -> CellFile:
         raise CellFileError(f"{path}: {problems[0]}")
     if not cell.watchdog.max_late_ms > 0:
         raise CellFileError(f"{path}: watchdog.max_late_ms must be > 0 ms, got {cell.watchdog.max_late_ms}")
-    if not cell.realtime_rate > 0:
-        raise CellFileError(f"{path}: realtime_rate must be > 0, got {cell.realtime_rate}")
+    if cell.watchdog.max_late_ticks_per_s < 0:
+        raise CellFileError(f"{path}: watchdog.max_late_ticks_per_s must be >= 0, "
+                            f"got {cell.watchdog.max_late_ticks_per_s}")
+    pacing = cell.pacing
+    if isinstance(pacing, RealtimeRate) and not pacing.rate > 0:
+        raise CellFileError(f"{path}: pacing: !RealtimeRate rate must be > 0, got {pacing.rate}")
+    if isinstance(pacing, DaqClock):
+        if not pacing.rate_hz > 0:
+            raise CellFileError(f"{path}: pacing: !DaqClock rate_hz must be > 0 Hz, got {pacing.rate_hz}")
+        if not pacing.timeout_ms > 0:
+            raise CellFileError(f"{path}: pacing: !DaqClock timeout_ms must be > 0 ms, got {pacing.timeout_ms}")
     return cell
 
 
@@ -267,22 +309,59 @@ class _SigintToWatchdog:
             signal.signal(signal.SIGINT, self._old)
 
 
-def run_watched(simulator, watchdog, duration_s: float, realtime_rate: float = 1.0, advance=None) -> dict:
-    """Advance ``simulator`` to ``duration_s`` paced at ``realtime_rate`` with ``watchdog``
+def make_watchdog(cell: CellFile, drivers: dict, clock=None):
+    """The watchdog of ``cell`` over ``drivers`` (its ``watchdog:`` bounds)."""
+    from systems.hardware.watchdog import Watchdog
+
+    return Watchdog(drivers, max_late_s=cell.watchdog.max_late_ms * 1e-3, clock=clock,
+                    max_late_ticks_per_s=cell.watchdog.max_late_ticks_per_s)
+
+
+def check_pacing(cell: CellFile, time_step: float) -> None:
+    """CellFileError if a ``!DaqClock`` does not tick at the control rate ``1 / time_step``."""
+    p = cell.pacing
+    if isinstance(p, DaqClock) and abs(p.rate_hz * time_step - 1.0) > 1e-9:
+        raise CellFileError(f"cell {cell.name!r}: pacing: !DaqClock rate_hz {p.rate_hz:g} is not the control "
+                            f"rate {1.0 / time_step:g} Hz (time_step_s {time_step:g})")
+
+
+def make_pacer(cell: CellFile, watchdog, time_step: float, models=None):
+    """The pacer of ``cell.pacing`` (systems/hardware/pacing.py); a ``!DaqClock`` uses the
+    DAQ its devices share (the same ``device`` and ``emulated``). A clock rate that is not
+    the control rate is a CellFileError."""
+    from systems.hardware.pacing import RealtimePacer, SampleClockPacer
+
+    pacing = cell.pacing
+    if isinstance(pacing, RealtimeRate):
+        return RealtimePacer(pacing.rate)
+    check_pacing(cell, time_step)
+    return SampleClockPacer(_daq(pacing, models or DeviceModels()), pacing.rate_hz, time_step, watchdog,
+                            timeout_s=pacing.timeout_ms * 1e-3, channel=pacing.channel, source=pacing.source)
+
+
+def run_watched(simulator, watchdog, duration_s: float, realtime_rate: float = 1.0, advance=None,
+                pacer=None) -> dict:
+    """Advance ``simulator`` to ``duration_s`` paced by ``pacer`` (default: Drake's
+    real-time rate ``realtime_rate``; systems/hardware/pacing.py) with ``watchdog``
     (systems/hardware/watchdog.py) as its monitor; whatever ends the run (completion, a
     trip, Ctrl-C, an exception) the cell ends in its safe state. ``advance(simulator,
-    t_end)`` replaces ``simulator.AdvanceTo`` (a runner that drains recordings in chunks).
+    t_end)`` replaces ``pacer.advance_to`` (a runner that drains recordings in chunks
+    calls ``pacer.advance_to`` per chunk).
 
     Returns {"outcome": "completed" | "stopped", "stop_reason", "stopped_at_s",
-    "safe_state": {device: acknowledged}, "timing": lateness and period stats, "error"}.
+    "safe_state": {device: acknowledged}, "timing": lateness and period stats and the
+    pacing (mode; late ticks and missed sample clocks when clocked by the DAQ), "error"}.
     """
-    simulator.set_target_realtime_rate(realtime_rate)
+    from systems.hardware.pacing import RealtimePacer
+
+    pacer = pacer or RealtimePacer(realtime_rate)
     simulator.set_monitor(watchdog.monitor)
-    simulator.ResetStatistics()  # pace from now on, not from Initialize (drivers took time to start)
-    advance = advance or (lambda sim, t: sim.AdvanceTo(t))
+    advance = advance or pacer.advance_to
     error = None
     with _SigintToWatchdog(watchdog):
         try:
+            pacer.begin(simulator)
+            simulator.ResetStatistics()  # pace from now on, not from Initialize (drivers took time to start)
             advance(simulator, duration_s)  # a watchdog trip ends it early, its reason recorded
         except KeyboardInterrupt:
             watchdog.trip("interrupted (Ctrl-C)", simulator.get_context().get_time())
@@ -290,12 +369,14 @@ def run_watched(simulator, watchdog, duration_s: float, realtime_rate: float = 1
             error = e
             watchdog.trip(f"error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}",
                           simulator.get_context().get_time())
+        finally:
+            pacer.end()
     simulator.clear_monitor()
     reason = watchdog.reason
     results = watchdog.safe_state()  # also at completion: piezo retracted, spindle stopped, ...
     return {"outcome": "stopped" if reason else "completed", "stop_reason": reason or None,
             "stopped_at_s": watchdog.tripped_at if reason else None, "safe_state": results,
-            "timing": watchdog.timing(), "error": None if error is None else str(error)}
+            "timing": {**watchdog.timing(), **pacer.report()}, "error": None if error is None else str(error)}
 
 
 # -- hardware check -------------------------------------------------------------------
@@ -318,8 +399,6 @@ def check_cell(cell: CellFile, duration_s: float = 0.5, time_step: float = 1e-3,
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from systems.hardware.watchdog import Watchdog
-
     models = models or DeviceModels()
     reports, drivers = [], {}
     try:
@@ -337,11 +416,11 @@ def check_cell(cell: CellFile, duration_s: float = 0.5, time_step: float = 1e-3,
             if u is not None:
                 src = b.AddSystem(ConstantVectorSource(u))
                 b.Connect(src.get_output_port(), drv.get_input_port(0))
-        wd = Watchdog(drivers, max_late_s=cell.watchdog.max_late_ms * 1e-3)
+        wd = make_watchdog(cell, drivers)
         try:
             sim = Simulator(b.Build())
             sim.Initialize()
-            run = run_watched(sim, wd, duration_s, cell.realtime_rate)
+            run = run_watched(sim, wd, duration_s, pacer=make_pacer(cell, wd, time_step, models))
         except Exception as e:  # e.g. an unreferenced hexapod refused in initialization
             wd.trip(str(e))
             run = {"stop_reason": wd.reason, "timing": wd.timing()}
@@ -400,14 +479,16 @@ def start_emulators(ft_port: int = 49152, gcs_port: int = 50000, http_port=None)
 
 
 def emulated_cell_yaml(ft, gcs, stale_after_ms: float = 10.0, max_late_ms: float = 5.0,
-                       hexapod: bool = True) -> str:
+                       hexapod: bool = True, daq_clock: bool = False, max_late_ticks_per_s: int = 100) -> str:
     """A cell file driving every device through the running emulators (``ft``, ``gcs``:
     anything with their ``port``, ``cpf``, ``cpt``); ``hexapod=False`` leaves the
-    hexapod simulated (no pipython needed)."""
+    hexapod simulated (no pipython needed); ``daq_clock=True`` paces the loop by the fake
+    DAQ's sample clock (``pacing: !DaqClock {emulated: true}``)."""
     hexapod_line = (f"  hexapod: !PiGcsHexapod {{host: 127.0.0.1, port: {gcs.port}, "
                     f"stale_after_ms: {10 * stale_after_ms:g}}}\n") if hexapod else ""
     return (f"name: emulated\n"
-            f"watchdog: {{max_late_ms: {max_late_ms:g}}}\n"
+            f"watchdog: {{max_late_ms: {max_late_ms:g}, max_late_ticks_per_s: {max_late_ticks_per_s:d}}}\n"
+            + ("pacing: !DaqClock {emulated: true}\n" if daq_clock else "") +
             f"drivers:\n"
             f"  ft_sensor: !NetFtRdt {{host: 127.0.0.1, port: {ft.port}, counts_per_force: {ft.cpf:g}, "
             f"counts_per_torque: {ft.cpt:g}, stale_after_ms: {stale_after_ms:g}}}\n"
@@ -506,7 +587,7 @@ def summarize_measured(scenario, series, sim_time, wall_time, outcome) -> dict:
 
 def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dict:
     """Run ``scenario`` on the cell that ``cell`` describes (diagrams/run.py's outputs);
-    with hardware devices, paced at ``cell.realtime_rate`` under the watchdog, and the
+    with hardware devices, paced by ``cell.pacing`` under the watchdog, and the
     stop reason, tick timing and device reports under ``hardware`` in summary.json. The
     recording is flushed every simulated second and closed whatever ends the run."""
     import math
@@ -518,12 +599,12 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
     from diagrams.run import CHUNK_S, drain, run_scenario, summarize, write_dot
     from diagrams.scenario import dump_scenario
     from diagrams.software import build
-    from systems.hardware.watchdog import Watchdog
 
     scenario = scenario_on_cell(scenario, cell)
     hw_devices = hardware_devices(scenario.drivers)
     if not hw_devices:
         return run_scenario(scenario, out_dir, progress=progress)
+    check_pacing(cell, scenario.time_step_s)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(dump_scenario(scenario))
@@ -550,12 +631,12 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
     for name, (sink, units) in built.loggers.items():
         rec.create(name, sink.get_input_port().size(), units)
     keep: dict = {}
-    wd = Watchdog(drivers, max_late_s=cell.watchdog.max_late_ms * 1e-3)
+    wd = make_watchdog(cell, drivers)
     duration = float(scenario.duration_s)
 
     def advance(sim, t_end):
         for k in range(1, max(1, math.ceil(t_end / CHUNK_S - 1e-9)) + 1):
-            sim.AdvanceTo(min(t_end, k * CHUNK_S))
+            pacer.advance_to(sim, min(t_end, k * CHUNK_S))
             drain(built.loggers, context, rec, keep)
             if wd.reason:
                 break
@@ -564,7 +645,8 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
 
     wall0 = time.perf_counter()
     try:
-        run = run_watched(simulator, wd, duration, cell.realtime_rate, advance=advance)
+        pacer = make_pacer(cell, wd, scenario.time_step_s, built.cell.models)
+        run = run_watched(simulator, wd, duration, advance=advance, pacer=pacer)
     finally:
         wall = time.perf_counter() - wall0
         try:

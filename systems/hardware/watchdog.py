@@ -11,6 +11,11 @@ tick of the discrete cell, with no system added to the diagram). Each tick it
   controller error or a lost link, a DAQ error; "" while healthy);
 - honours a stop request (:meth:`request_stop`, e.g. from a Ctrl-C handler).
 
+Paced by a DAQ sample clock (systems/hardware/pacing.py), the pacer also reports the
+ticks that ran after their clock edge (:meth:`count_late_ticks`: a late wait and one
+tick per edge the loop skipped); more than ``max_late_ticks_per_s`` of them within one
+second of simulated time is a trip too (0: no such rule).
+
 On the first fault, a stop request, or a tick later than ``max_late_s``, it moves the
 cell to its safe state (:meth:`safe_state`: piezo retracted, spindle stopped, knob
 torque zero, hexapod halted, in that order, so the workpiece leaves the tool first)
@@ -22,6 +27,7 @@ from __future__ import annotations
 
 import time
 from array import array
+from collections import deque
 
 import numpy as np
 from pydrake.systems.framework import EventStatus
@@ -33,9 +39,16 @@ class Watchdog:
     """See module docstring. ``devices``: {device name: driver} (drivers have ``fault``
     and ``safe_stop()``)."""
 
-    def __init__(self, devices: dict, max_late_s: float = 0.005, clock=None):
+    def __init__(self, devices: dict, max_late_s: float = 0.005, clock=None, max_late_ticks_per_s: int = 0):
         if not max_late_s > 0:
             raise ValueError(f"max_late_s must be > 0 s, got {max_late_s!r}")
+        if max_late_ticks_per_s < 0:
+            raise ValueError(f"max_late_ticks_per_s must be >= 0, got {max_late_ticks_per_s!r}")
+        self._max_late_ticks = int(max_late_ticks_per_s)
+        self._late_window = deque()  # (t, ticks) of late waits within the last second
+        self._late_in_window = 0
+        self.late_ticks = 0
+        self.missed_clocks = 0
         self.devices = dict(devices)
         self._clock = clock or time.perf_counter
         self._max_late = float(max_late_s)
@@ -74,6 +87,23 @@ class Watchdog:
             self.trip(reason, t)
             return EventStatus.ReachedTermination(None, reason)
         return EventStatus.DidNothing()
+
+    def count_late_ticks(self, t: float, ticks: int, missed: int) -> None:
+        """From a sample-clock pacer: at simulated time ``t`` the wait was late and
+        ``ticks`` ticks run after their edges, ``missed`` of them for edges skipped
+        entirely. Trips on more than ``max_late_ticks_per_s`` within 1 s."""
+        self.late_ticks += int(ticks)
+        self.missed_clocks += int(missed)
+        if not self._max_late_ticks:
+            return
+        w = self._late_window
+        w.append((t, int(ticks)))
+        self._late_in_window += int(ticks)
+        while w and w[0][0] <= t - 1.0:
+            self._late_in_window -= w.popleft()[1]
+        if self._late_in_window > self._max_late_ticks and not self.reason:
+            self.trip(f"{self._late_in_window} ticks late on the DAQ sample clock within 1 s at t = {t:.3f} s "
+                      f"({self.missed_clocks} sample clocks missed in all; bound {self._max_late_ticks} per s)", t)
 
     def trip(self, reason: str, t: float | None = None) -> None:
         """Record the reason (first one wins) and move every device to its safe state."""
