@@ -80,7 +80,7 @@ class PiGcsHexapod:
     port: int = 50000
     timeout_ms: float = 250.0  # docs/assumptions.md (A88)
     stale_after_ms: float = 100.0  # docs/assumptions.md (A89)
-    poll_period_ms: float = 0.0  # POS?/ONT? polling period; 0 = the control period
+    poll_period_ms: float = 5.0  # POS?/ONT? polling period, 0 = the control period; docs/assumptions.md (A157)
 
 
 @dataclass

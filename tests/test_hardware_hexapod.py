@@ -22,6 +22,12 @@ def emulator():
         yield emu
 
 
+@pytest.fixture(params=[True, False], ids=["pipelined", "pipython"])
+def pipelined(request):
+    """Both poll paths of GcsHexapodClient: one exchange per poll, and pipython's queries."""
+    return request.param
+
+
 def _run(emu, command, velocity=V, **kw):
     client = GcsHexapodClient("127.0.0.1", emu.port, **kw)
     drv = PiGcsHexapod(client, MODEL, velocity_m_per_s=velocity)
@@ -29,9 +35,9 @@ def _run(emu, command, velocity=V, **kw):
     return client, drv, sim, ctx
 
 
-def test_identity_referencing_and_a_ramp_at_vls(emulator):
+def test_identity_referencing_and_a_ramp_at_vls(emulator, pipelined):
     target = [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0]
-    client, drv, sim, ctx = _run(emulator, target)
+    client, drv, sim, ctx = _run(emulator, target, pipelined=pipelined)
     try:
         assert "C-887" in client.identity and client.all_referenced
         assert wait_for(lambda: "VLS 5" in emulator.received)  # mm/s on the wire
@@ -51,8 +57,8 @@ def test_identity_referencing_and_a_ramp_at_vls(emulator):
         client.close()
 
 
-def test_unreachable_commands_are_refused_locally_and_by_the_controller(emulator):
-    client, drv, sim, ctx = _run(emulator, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0])  # 100 mm: outside ±22.5 mm
+def test_unreachable_commands_are_refused_locally_and_by_the_controller(emulator, pipelined):
+    client, drv, sim, ctx = _run(emulator, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0], pipelined=pipelined)  # 100 mm: outside ±22.5 mm
     try:
         sim.AdvanceTo(0.05)
         assert drv.get_output_port(2).Eval(ctx)[0] == STATUS_REFUSED
@@ -61,7 +67,7 @@ def test_unreachable_commands_are_refused_locally_and_by_the_controller(emulator
         client.close()
     # a controller whose travel is narrower than the model's refuses with error 7
     emulator.travel = np.full(6, 0.5)
-    client, drv, sim, ctx = _run(emulator, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0])
+    client, drv, sim, ctx = _run(emulator, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0], pipelined=pipelined)
     try:
         sim.AdvanceTo(0.1)
         assert drv.get_output_port(2).Eval(ctx)[0] == STATUS_REFUSED
@@ -71,8 +77,8 @@ def test_unreachable_commands_are_refused_locally_and_by_the_controller(emulator
         client.close()
 
 
-def test_a_controller_error_is_a_fault(emulator):
-    client, drv, sim, ctx = _run(emulator, np.zeros(6))
+def test_a_controller_error_is_a_fault(emulator, pipelined):
+    client, drv, sim, ctx = _run(emulator, np.zeros(6), pipelined=pipelined)
     try:
         sim.AdvanceTo(0.05)
         assert drv.get_output_port(2).Eval(ctx)[0] == STATUS_ON_TARGET
@@ -84,8 +90,8 @@ def test_a_controller_error_is_a_fault(emulator):
         client.close()
 
 
-def test_disconnect_mid_run_is_a_fault_with_the_pose_held(emulator):
-    client, drv, sim, ctx = _run(emulator, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0])
+def test_disconnect_mid_run_is_a_fault_with_the_pose_held(emulator, pipelined):
+    client, drv, sim, ctx = _run(emulator, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0], pipelined=pipelined)
     try:
         sim.AdvanceTo(0.06)
         emulator.disconnect()
@@ -98,6 +104,24 @@ def test_disconnect_mid_run_is_a_fault_with_the_pose_held(emulator):
         assert drv.fault
     finally:
         client.close()
+
+
+def test_a_pipelined_poll_asks_err_every_10_ms_and_once_after_each_mov(emulator):
+    # 5 ms poll (A157): ERR? on every 2nd poll (A90: ~10 ms) and right after the one MOV
+    # of a constant command (on an odd poll that is one more)
+    client, drv, sim, ctx = _run(emulator, [0.0, 1e-4, 0.0, 0.0, 0.0, 0.0], poll_period_s=5e-3)
+    try:
+        sim.AdvanceTo(0.1)
+    finally:
+        client.close()
+    polls = client.latest().polls
+    words = [line.split()[0] for line in emulator.received if line.split()]
+    lines = words[words.index("VLS") + 1:]  # the polling thread's, after the connection's
+    assert polls >= 5
+    assert lines.count("MOV") == 1 and lines[lines.index("MOV") + 1] == "ERR?"
+    assert lines.count("POS?") == polls and lines.count("ONT?") == polls
+    assert lines.count("ERR?") - (polls + 1) // 2 in (0, 1)
+    np.testing.assert_allclose(client.latest().pose[1], 1e-4, atol=1e-9)  # 0.1 mm at 5 mm/s: 20 ms
 
 
 def test_safe_stop_halts_and_ignores_later_commands(emulator):

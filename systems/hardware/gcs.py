@@ -16,8 +16,20 @@ one process with the control loop cut a ``POS?`` + ``ONT?`` round trip from ~2.3
 ~0.3 ms on this project's 2-core machine.
 
 A background thread sends a changed target (``MOV`` then ``ERR?``) and polls ``POS?`` and
-``ONT?`` every ``poll_period_s`` (``ERR?`` every ``error_every`` polls), latching the newest
+``ONT?`` every ``poll_period_s`` (``ERR?`` about every 10 ms), latching the newest
 values; the control loop never waits on the controller.
+
+**One exchange per poll** (``pipelined``, the default): GCS 2 takes one command per line
+(C-887 manual, "GCS Syntax": a command line ends with LF), so ``POS? ONT?`` cannot share
+a line, but the controller executes the lines it receives in order and answers each
+query in turn. Each poll therefore writes one TCP segment, ``[MOV X .. W ..\n]
+[ERR?\n]POS? X Y Z U V W\nONT? X Y Z U V W\n``, and reads the answers together from
+pipython's gateway socket (pipython itself waits for each answer before sending the
+next line). That is one round trip instead of two to four, and it bypasses pipython's
+per-query argument checks, logging and answer parsing, which were most of the ~0.3 ms
+of Python per ``POS?``/``ONT?`` poll measured in the control loop's process
+(benchmarks/RESULTS.md, "Hardware pacing"). ``pipelined=False`` polls with pipython's
+``qPOS``/``qONT``/``MOV``/``qERR`` (the reference the tests compare it with).
 """
 from __future__ import annotations
 
@@ -36,6 +48,13 @@ E_OUT_OF_LIMITS = 7   # PI_CNTR_POS_OUT_OF_LIMITS: a MOV target outside the trav
 E_STOPPED = 10        # PI_CNTR_STOP: after HLT / STP
 _TO_GCS = np.array([1e3, 1e3, 1e3, *(3 * [180.0 / np.pi])])
 """SI (m, rad) -> GCS units (mm, deg), per axis."""
+_AXES_ARG = " ".join(AXES)
+_POLL = f"POS? {_AXES_ARG}\nONT? {_AXES_ARG}\n".encode("ascii")
+_ERR = b"ERR?\n"
+_PREFIX = tuple(f"{a}=".encode("ascii") for a in AXES)
+_NL, _CONT = b"\n", b" \n"
+ERROR_PERIOD_S = 0.01
+"""ERR? about every 10 ms whatever the poll period (docs/assumptions.md A90)."""
 
 
 class HardwareError(RuntimeError):
@@ -99,17 +118,23 @@ class GcsHexapodClient:
 
     Args:
         host, port: the C-887 (port 50000).
-        poll_period_s: s, target period of the POS?/ONT? polling (the control period).
+        poll_period_s: s, target period of the POS?/ONT? polling (docs/assumptions.md A157).
         timeout_s: s, a query not answered within it takes the link down.
-        error_every: poll ``ERR?`` every this many polls (docs/assumptions.md A90).
+        error_every: poll ``ERR?`` every this many polls; default: every ``ERROR_PERIOD_S``.
+        pipelined: one exchange per poll (module docstring); False: pipython's queries.
     """
 
-    def __init__(self, host: str, port: int = DEFAULT_PORT, poll_period_s: float = 1e-3,
-                 timeout_s: float = 0.25, error_every: int = 10):
+    def __init__(self, host: str, port: int = DEFAULT_PORT, poll_period_s: float = 5e-3,
+                 timeout_s: float = 0.25, error_every: int | None = None, pipelined: bool = True):
         GCSDevice, self._GCSError, _, _ = _pipython()
         self.host, self.port = host, int(port)
         self._period = float(poll_period_s)
+        if error_every is None:
+            error_every = round(ERROR_PERIOD_S / self._period)
         self._error_every = max(1, int(error_every))
+        self.pipelined = bool(pipelined)
+        self._timeout = float(timeout_s)
+        self._buf = bytearray(8192)  # one poll's answers (~200 bytes), reused
         try:
             self._gateway = _waiting_socket_class()(host, self.port)
         except OSError as e:
@@ -176,28 +201,88 @@ class GcsHexapodClient:
         t0 = getattr(self, "_t_first_poll", None)
         return (r.polls - 1) / (r.received_at - t0) if t0 is not None and r.received_at > t0 else 0.0
 
+    def _exchange(self, mov, want_err):
+        """One pipelined poll (module docstring): returns (ERR? or None, pose in GCS
+        units, all on target). Raises OSError on a closed link, a timeout or an answer
+        that is not the one asked for."""
+        sock = self._gateway._socket
+        sock.sendall((mov or b"") + (_ERR if want_err else b"") + _POLL)
+        expected = 3 if want_err else 2
+        buf, n = self._buf, 0
+        view = memoryview(buf)
+        end = time.monotonic() + self._timeout
+        while True:
+            ready, _, _ = select.select([sock], [], [], max(0.0, end - time.monotonic()))
+            if not ready:
+                raise OSError(f"no answer to POS?/ONT? within {self._timeout * 1e3:g} ms")
+            got = sock.recv_into(view[n:])
+            if not got:
+                raise OSError("the controller closed the connection")
+            n += got
+            data = bytes(view[:n])
+            # an answer ends with a line that is not continued by SP LF (GCS 2 multi-line)
+            if data.endswith(_NL) and data.count(_NL) - data.count(_CONT) >= expected:
+                break
+            if n == len(buf):
+                raise OSError("answer to POS?/ONT? too long")
+        lines = data.split(_NL)
+        i, err = 0, None
+        if want_err:
+            err, i = int(lines[0]), 1
+        pose, on = [0.0] * 6, True
+        for k in range(6):
+            p, o = lines[i + k], lines[i + 6 + k]
+            pre = _PREFIX[k]
+            if not (p.startswith(pre) and o.startswith(pre)):
+                raise OSError(f"unexpected answer to POS?/ONT?: {p[:20]!r} / {o[:20]!r}")
+            pose[k] = float(p[2:])
+            on = on and int(o[2:]) == 1
+        return err, pose, on
+
+    def _poll_pipelined(self, polls, error):
+        pending = self._pending
+        mov = None
+        if pending is not None and (self._sent is None or not np.array_equal(pending, self._sent)):
+            g = pending * _TO_GCS
+            mov = ("MOV " + " ".join(f"{a} {v:.7f}" for a, v in zip(AXES, g)) + "\n").encode("ascii")
+            self._sent = pending
+        want_err = mov is not None or polls % self._error_every == 0
+        with self._lock:
+            err, pose, on = self._exchange(mov, want_err)
+        if mov is not None:
+            error = err  # 7: refused as out of limits (ERR? right after the MOV)
+        elif err:
+            error = err
+        return pose, on, error
+
+    def _poll_pipython(self, polls, error):
+        dev = self._dev
+        with self._lock:
+            pending = self._pending
+            if pending is not None and (self._sent is None or not np.array_equal(pending, self._sent)):
+                g = pending * _TO_GCS
+                dev.MOV(list(AXES), [float(v) for v in g])
+                self._sent = pending
+                error = dev.qERR()  # 7: refused as out of limits
+            pos = dev.qPOS(list(AXES))
+            ont = dev.qONT(list(AXES))
+            if polls % self._error_every == 0:
+                e = dev.qERR()
+                if e:
+                    error = e
+        if getattr(self._gateway, "_peer_closed", False):
+            raise OSError("the controller closed the connection")
+        return [pos[a] for a in AXES], all(ont.values()), error
+
     def _loop(self):
-        dev, GCSError = self._dev, self._GCSError
+        GCSError = self._GCSError
+        poll = self._poll_pipelined if self.pipelined else self._poll_pipython
         polls, error = 0, E_NONE
         next_t = time.monotonic()
         while not self._stop.is_set():
             try:
-                with self._lock:
-                    pending = self._pending
-                    if pending is not None and (self._sent is None or not np.array_equal(pending, self._sent)):
-                        g = pending * _TO_GCS
-                        dev.MOV(list(AXES), [float(v) for v in g])
-                        self._sent = pending
-                        error = dev.qERR()  # 7: refused as out of limits
-                    pos = dev.qPOS(list(AXES))
-                    ont = dev.qONT(list(AXES))
-                    if polls % self._error_every == 0:
-                        e = dev.qERR()
-                        if e:
-                            error = e
-                if getattr(self._gateway, "_peer_closed", False):
-                    raise OSError("the controller closed the connection")
-            except (GCSError, OSError) as e:
+                pose, on, error = poll(polls, error)
+            except (GCSError, OSError, ValueError) as e:
                 r = self._latest
                 self._latest = Reading(r.pose, False, r.error, False, f"{type(e).__name__}: {e}",
                                        polls, r.received_at)
@@ -206,8 +291,9 @@ class GcsHexapodClient:
             now = time.monotonic()
             if polls == 1:
                 self._t_first_poll = now
-            self._latest = Reading(np.array([pos[a] for a in AXES]) / _TO_GCS, all(ont.values()), error,
-                                   True, "", polls, now)
+            pose_si = np.array(pose)
+            pose_si /= _TO_GCS
+            self._latest = Reading(pose_si, on, error, True, "", polls, now)  # one reference swap
             next_t += self._period
             wait = next_t - time.monotonic()
             if wait > 0:
