@@ -194,6 +194,12 @@ _DAQS: dict = {}
 """(device name, emulated) -> the one open Daq all DAQ-wired drivers of a process share."""
 
 
+def register_daq(device: str, emulated: bool, daq) -> None:
+    """Use ``daq`` for every driver and clock naming ``device`` (and ``emulated``) until
+    :func:`close_daqs`: a dry run or a test with its own fake DAQ (e.g. on a virtual clock)."""
+    _DAQS[(device, bool(emulated))] = daq
+
+
 def _daq(cfg, models):
     key = (cfg.device, cfg.emulated)
     daq = _DAQS.get(key)
@@ -355,7 +361,7 @@ def run_watched(simulator, watchdog, duration_s: float, realtime_rate: float = 1
     from systems.hardware.pacing import RealtimePacer
 
     pacer = pacer or RealtimePacer(realtime_rate)
-    simulator.set_monitor(watchdog.monitor)
+    simulator.set_monitor(pacer.wrap_monitor(watchdog.monitor))
     advance = advance or pacer.advance_to
     error = None
     with _SigintToWatchdog(watchdog):

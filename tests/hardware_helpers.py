@@ -51,3 +51,17 @@ def emulators():
     yield ft, gcs
     ft.close()
     gcs.close()
+
+
+class VirtualClock:
+    """A clock (s) that only ``sleep`` moves: DAQ-clocked tests on it are deterministic
+    (no work takes time, every wait ends exactly at its edge)."""
+
+    def __init__(self, t0=1000.0):
+        self.t = float(t0)
+
+    def __call__(self):
+        return self.t
+
+    def sleep(self, seconds):
+        self.t += max(0.0, float(seconds))

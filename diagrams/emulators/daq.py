@@ -1,14 +1,18 @@
 """The cell's analog side in process: a :class:`systems.hardware.daq.FakeDaq` whose inputs
 follow its outputs the way the settled devices would (``deburr emulate`` and the tests).
 
-``make_cell_daq(piezo=PiezoModel(), spindle=SpindleModel(), scales=...) -> FakeDaq``:
+``make_cell_daq(piezo=PiezoModel(), spindle=SpindleModel(), scales=..., clock=None, sleep=None) -> FakeDaq``:
 
 - piezo: the E-610 servo settled on its set point: the sensor monitor reads the command
   (0..10 V = 0..1 mm, the same map), the piezo-voltage monitor the amplifier voltage that
   holds that elongation without load (models/piezo.py, ``displacement_per_volt``), /10;
 - spindle: the drive settled on its speed command, at zero load current;
 - knob: encoder counts and torque-sensor volts stay where :meth:`FakeDaq.set_input` puts
-  them (``knob.encoder``, ``knob.torque_sensor``): the hand is the test's.
+  them (``knob.encoder``, ``knob.torque_sensor``): the hand is the test's;
+- sample clock (``pacing: !DaqClock {emulated: true}``): edges at the configured rate on
+  ``clock`` (default ``time.monotonic``), waited for with ``sleep``
+  (systems.hardware.daq.MonotonicSampleClock); ``daq.sample_clock.stall(s)`` makes the
+  next wait late on purpose, ``daq.sample_clock.overrun(s)`` every wait from then on.
 """
 from __future__ import annotations
 
@@ -19,7 +23,8 @@ from systems.hardware.daq import FakeDaq
 
 
 def make_cell_daq(piezo: pz.PiezoModel | None = None, spindle: sp.SpindleModel | None = None,
-                  piezo_scale: PiezoScale = PiezoScale(), spindle_scale: SpindleScale = SpindleScale()) -> FakeDaq:
+                  piezo_scale: PiezoScale = PiezoScale(), spindle_scale: SpindleScale = SpindleScale(),
+                  clock=None, sleep=None) -> FakeDaq:
     piezo = piezo or pz.PiezoModel()
     spindle = spindle or sp.SpindleModel()
     # command V -> elongation m -> monitor V; the voltage that holds it, through the /10 monitor
@@ -38,4 +43,4 @@ def make_cell_daq(piezo: pz.PiezoModel | None = None, spindle: sp.SpindleModel |
             y["spindle.load_current"] = zero_load_v
         return y
 
-    return FakeDaq(plant)
+    return FakeDaq(plant, clock=clock, sleep=sleep)

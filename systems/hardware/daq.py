@@ -98,7 +98,8 @@ class MonotonicSampleClock:
     on ``clock`` (s, default ``time.monotonic``), ``t0`` when started; waits with
     ``sleep``. Tests pass a virtual clock and sleep so that timing is theirs, not the
     machine's; :meth:`stall` makes the next wait start that much later (the loop
-    overran), so late and missed edges can be produced on purpose.
+    overran), :meth:`overrun` every wait, so late and missed edges can be produced on
+    purpose.
 
     Semantics as NI-DAQmx's wait (module docstring): a call before the next edge
     sleeps until it and is on time; a call after an edge it has not waited for returns
@@ -113,6 +114,7 @@ class MonotonicSampleClock:
         self._t0 = self._clock()
         self._edge = 0          # the newest edge a wait returned at
         self._stall = 0.0
+        self._overrun = 0.0
         self.missed = 0
         self.late = 0
 
@@ -120,9 +122,15 @@ class MonotonicSampleClock:
         """The next wait begins ``seconds`` later (sleeps them first)."""
         self._stall += float(seconds)
 
+    def overrun(self, seconds: float) -> None:
+        """Every wait from now on begins ``seconds`` later (a loop whose ticks take that
+        much longer); 0 ends it."""
+        self._overrun = float(seconds)
+
     def wait(self, timeout_s: float) -> bool:
-        if self._stall > 0:
-            self._sleep(self._stall)
+        stall = self._stall + self._overrun
+        if stall > 0:
+            self._sleep(stall)
             self._stall = 0.0
         now = self._clock()
         passed = math.floor((now - self._t0) / self.period + 1e-9)  # edges up to now

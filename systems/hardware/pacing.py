@@ -9,18 +9,17 @@ diagrams/hardware.py ``run_watched``:
   sleeps when the simulation is ahead of the wall clock.
 - :class:`SampleClockPacer` ``(daq, rate_hz, time_step, watchdog, timeout_s=0.1)``: the
   DAQ's hardware-timed sample clock (systems/hardware/daq.py) paces the loop, no
-  real-time rate: each tick waits for the next edge, then advances one tick. A late
-  wait (the loop overran an edge) runs the tick at once, plus one catch-up tick per edge
-  skipped entirely, so simulated time stays ``edges x period`` (the DAQ's sample k is
-  the loop's tick k); the late ticks go to the watchdog
+  real-time rate: after every tick (in the Simulator monitor, right after the
+  watchdog's, so one ``AdvanceTo`` covers a whole chunk and no Python call per tick is
+  added) the loop waits for the next edge. A late wait (the loop overran an edge) lets
+  the next tick run at once, plus one catch-up tick without waiting per edge skipped
+  entirely, so simulated time stays ``edges x period`` (the DAQ's sample k is the
+  loop's tick k); the late ticks go to the watchdog
   (:meth:`systems.hardware.watchdog.Watchdog.count_late_ticks`). A wait with no edge
-  within ``timeout_s`` (the clock stopped, the device removed) raises DaqError: the
-  run stops in the safe state.
+  within ``timeout_s`` (the clock stopped, the device removed) is a DaqError: the
+  watchdog trips with it and the cell goes to its safe state.
 """
 from __future__ import annotations
-
-import math
-
 
 class RealtimePacer:
     """Drake's real-time rate (module docstring)."""
@@ -32,6 +31,9 @@ class RealtimePacer:
 
     def begin(self, simulator) -> None:
         simulator.set_target_realtime_rate(self.rate)
+
+    def wrap_monitor(self, monitor):
+        return monitor
 
     def advance_to(self, simulator, t_end: float) -> None:
         simulator.AdvanceTo(t_end)
@@ -57,32 +59,58 @@ class SampleClockPacer:
         self.watchdog = watchdog
         self.timeout_s = float(timeout_s)
         self.channel, self.source = channel, source
-        self._k = 0
+        self._k = 0           # the tick (simulated time / period) the last wait was for
+        self._credit = 0      # catch-up ticks owed for skipped edges
         self._missed_seen = 0
         self.waits = 0
 
     def begin(self, simulator) -> None:
         simulator.set_target_realtime_rate(0.0)  # the clock paces, not Drake
         self._k = round(simulator.get_context().get_time() / self.dt)
+        self._credit = 0
         self.daq.start_sample_clock(self.rate_hz, self.channel, self.source)
         self._missed_seen = self.daq.missed_sample_clocks
+        self._wait(simulator.get_context().get_time())  # the first tick starts on an edge
+
+    def _wait(self, t):
+        late = self.daq.wait_for_next_sample_clock(self.timeout_s)
+        self.waits += 1
+        if late:
+            missed = self.daq.missed_sample_clocks - self._missed_seen
+            self._missed_seen += missed
+            self._credit += missed
+            self.watchdog.count_late_ticks(t, 1 + missed, missed)
+
+    def wrap_monitor(self, monitor):
+        """``monitor`` (the watchdog's), then the wait for the next edge; a DaqError of
+        the clock trips the watchdog."""
+        from pydrake.systems.framework import EventStatus
+
+        wd, dt = self.watchdog, self.dt
+
+        def paced_monitor(context):
+            status = monitor(context)
+            if wd.reason:
+                return status
+            t = context.get_time()
+            k = round(t / dt)
+            if k <= self._k:
+                return status  # a step that ended between ticks: no edge to wait for
+            self._k = k
+            if self._credit:
+                self._credit -= 1  # catch up a skipped edge without waiting
+                return status
+            try:
+                self._wait(t)
+            except Exception as e:  # the clock stopped or the device went: safe state
+                wd.trip(f"error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}", t)
+                return EventStatus.ReachedTermination(None, wd.reason)
+            return EventStatus.ReachedTermination(None, wd.reason) if wd.reason else status
+
+        return paced_monitor
 
     def advance_to(self, simulator, t_end: float) -> None:
-        n_end = math.floor(t_end / self.dt + 1e-9)
-        daq, wd, dt = self.daq, self.watchdog, self.dt
-        while self._k < n_end and not wd.reason:
-            late = daq.wait_for_next_sample_clock(self.timeout_s)
-            self.waits += 1
-            ticks = 1
-            if late:
-                missed = daq.missed_sample_clocks - self._missed_seen
-                self._missed_seen += missed
-                ticks += missed
-                wd.count_late_ticks(self._k * dt, ticks, missed)
-            self._k = min(n_end, self._k + ticks)
-            simulator.AdvanceTo(self._k * dt)  # catch-up ticks back to back
-        if not wd.reason and simulator.get_context().get_time() < t_end - 1e-12:
-            simulator.AdvanceTo(t_end)  # a t_end between two ticks (no event before it)
+        simulator.AdvanceTo(t_end)
 
     def end(self) -> None:
         self.daq.stop_sample_clock()
