@@ -235,8 +235,8 @@ class GcsHexapodClient:
             pre = _PREFIX[k]
             if not (p.startswith(pre) and o.startswith(pre)):
                 raise OSError(f"unexpected answer to POS?/ONT?: {p[:20]!r} / {o[:20]!r}")
-            pose[k] = float(p[2:])
-            on = on and int(o[2:]) == 1
+            pose[k] = float(p[len(pre):])
+            on = on and int(o[len(pre):]) == 1
         return err, pose, on
 
     def _poll_pipelined(self, polls, error):
