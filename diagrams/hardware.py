@@ -457,6 +457,9 @@ def format_check(reports: list) -> str:
             lat = r.get("lateness_ms")
             timing = (f"lateness p50 {lat['p50']:.3f} / p99 {lat['p99']:.3f} / max {lat['max']:.3f} ms, "
                       f"{r['ticks_late_over_1ms']} over 1 ms" if lat else "no timing")
+            if r.get("pacing") == "daq_clock":
+                timing += (f"; DAQ clock {r['rate_hz']:g} Hz: {r['late_ticks']} late ticks, "
+                           f"{r['sample_clocks_missed']} sample clocks missed")
             lines.append(f"{'timing':10s} {'ok' if r['ok'] else 'FAULT':5s} ticks {r.get('ticks', 0)}, {timing}"
                          + (f"; stopped: {r['stop_reason']}" if r.get("stop_reason") else ""))
             continue
@@ -618,6 +621,8 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
     try:
         built = build(scenario)
         drivers = {d: built.cell.devices[d] for d in hw_devices}
+        wd = make_watchdog(cell, drivers)
+        pacer = make_pacer(cell, wd, scenario.time_step_s, built.cell.models)  # before any device moves
         write_dot(built.diagram, out)
         simulator = Simulator(built.diagram)
         context = simulator.get_mutable_context()
@@ -637,7 +642,6 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
     for name, (sink, units) in built.loggers.items():
         rec.create(name, sink.get_input_port().size(), units)
     keep: dict = {}
-    wd = make_watchdog(cell, drivers)
     duration = float(scenario.duration_s)
 
     def advance(sim, t_end):
@@ -651,7 +655,6 @@ def run_on_cell(scenario, cell: CellFile, out_dir, progress: bool = True) -> dic
 
     wall0 = time.perf_counter()
     try:
-        pacer = make_pacer(cell, wd, scenario.time_step_s, built.cell.models)
         run = run_watched(simulator, wd, duration, advance=advance, pacer=pacer)
     finally:
         wall = time.perf_counter() - wall0

@@ -231,3 +231,34 @@ def test_a_daq_clocked_run_records_timing_and_the_late_tick_stop_in_summary_json
     assert 0.1 < h["stopped_at_s"] < 0.2
     assert all(h["safe_state"].values())
     assert np.isfinite(summary["sim_time_s"])
+
+
+def test_hardware_check_on_a_daq_clocked_cell(tmp_path):
+    clk = VirtualClock()
+    hw.register_daq("Dev1", True, make_cell_daq(clock=clk, sleep=clk.sleep))
+    cell = tmp_path / "cell.yaml"
+    cell.write_text("name: clocked\npacing: !DaqClock {emulated: true}\n"
+                    "drivers: {piezo: !NiDaqPiezo {emulated: true}, spindle: !NiDaqSpindle {emulated: true}}\n")
+    t0 = clk.t
+    reports = {r["device"]: r for r in hw.check_cell(hw.load_cell_file(cell), duration_s=0.3)}
+    assert reports["piezo"]["ok"] and reports["spindle"]["ok"]
+    timing = reports["timing"]
+    assert timing["ok"] and timing["ticks"] == 300 and timing["pacing"] == "daq_clock"
+    assert timing["late_ticks"] == 0 and clk.t == pytest.approx(t0 + 0.301, abs=1e-9)
+    assert "DAQ clock 1000 Hz: 0 late ticks, 0 sample clocks missed" in hw.format_check(list(reports.values()))
+    assert hw._DAQS == {}  # the check closed the DAQ it used
+
+
+def test_a_daq_clock_without_ni_daqmx_stops_before_the_run(tmp_path):
+    pytest.importorskip("nidaqmx")
+    cell = tmp_path / "cell.yaml"
+    cell.write_text("name: lab\npacing: !DaqClock {device: Dev9}\n"
+                    "drivers: {piezo: !NiDaqPiezo {emulated: true}}\n")
+    out = tmp_path / "run"
+    rc = cli.main(["run", "teleop_sine", "--cell", str(cell), "--duration", "0.2", "--out", str(out), "--quiet"])
+    assert rc == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "stopped"
+    assert summary["hardware"]["stop_reason"].startswith("error: DaqError: DAQ sample clock (Dev9/ai7, 1000 Hz)")
+    assert summary["hardware"]["safe_state"] == {"piezo": True}
+    assert summary["sim_time_s"] == 0.0
