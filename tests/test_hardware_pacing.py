@@ -159,15 +159,16 @@ def test_the_clock_rate_must_be_the_control_rate(tmp_path):
     assert isinstance(hw.make_pacer(hw.CellFile(), wd, DT), RealtimePacer)
     with pytest.raises(hw.CellFileError, match="rate_hz 500 is not the control rate 1000 Hz"):
         hw.check_pacing(loaded, DT)
-    cell.write_text("pacing: !DaqClock {rate_hz: -1}\n")
-    with pytest.raises(hw.CellFileError, match="cell.yaml: pacing: !DaqClock rate_hz must be > 0"):
-        hw.load_cell_file(cell)
-    cell.write_text("pacing: !Metronome {}\n")
-    with pytest.raises(hw.CellFileError, match="cell.yaml"):
-        hw.load_cell_file(cell)
+    for text, message in (("!DaqClock {rate_hz: -1}", "cell.yaml: pacing: !DaqClock rate_hz must be > 0"),
+                          ("!DaqClock {timeout_ms: 0}", "cell.yaml: pacing: !DaqClock timeout_ms must be > 0"),
+                          ("!RealtimeRate {rate: 0}", "cell.yaml: pacing: !RealtimeRate rate must be > 0"),
+                          ("!Metronome {}", "cell.yaml")):
+        cell.write_text(f"pacing: {text}\n")
+        with pytest.raises(hw.CellFileError, match=message):
+            hw.load_cell_file(cell)
 
 
-def test_nidaqmx_backend_wait_glue(monkeypatch):
+def test_nidaqmx_backend_wait_glue():
     pytest.importorskip("nidaqmx")
     daq = NidaqmxDaq("Dev1")
     with pytest.raises(DaqError, match="^DAQ sample clock"):  # no NI-DAQmx driver here, or no device
