@@ -23,7 +23,8 @@ entirely. NI-DAQmx (C API reference, ``DAQmxWaitForNextSampleClock(taskHandle, t
 bool32 *isLate)``; only for tasks in hardware-timed single-point mode,
 ``DAQmx_Val_HWTimedSinglePoint`` = ``nidaqmx.constants.AcquisitionType.HW_TIMED_SINGLE_POINT``
 = 12522; error/warning 209802 "Wait for Next Sample Clock detected one or more missed
-sample clocks since the last call"; property ``RealTime.ConvLateErrorsToWarnings``).
+sample clocks since the last call"; properties ``RealTime.ConvLateErrorsToWarnings`` and
+``RealTime.WaitForNextSampClkWaitMode``).
 nidaqmx-python (1.7, NI's package) sets up that task (``Task.timing.cfg_samp_clk_timing(
 rate, source, sample_mode=AcquisitionType.HW_TIMED_SINGLE_POINT)``) but has no Python
 method for the wait or the RealTime properties; :class:`NidaqmxDaq` calls those C
@@ -301,6 +302,10 @@ class NidaqmxDaq(Daq):
         return int(round(v)) if math.isfinite(v) else 0
 
     # -- sample clock: NI-DAQmx hardware-timed single point (module docstring) ---------
+    WAIT_FOR_INTERRUPT = 12523
+    """DAQmx_Val_WaitForInterrupt of RealTime.WaitForNextSampClkWaitMode: "the most CPU
+    efficient" mode (NI-DAQmx property reference); the alternative, Poll (12524), would
+    hold a core of this shared machine."""
     WARNING_MISSED_SAMPLE_CLOCKS = 209802
     """DAQmxWarningWaitForNextSampClkDetectedMissedSampClk (an error, -209802, unless
     RealTime.ConvLateErrorsToWarnings is set)."""
@@ -323,6 +328,9 @@ class NidaqmxDaq(Daq):
             conv = lib.DAQmxSetRealTimeConvLateErrorsToWarnings  # late: a warning, not an error
             conv.argtypes = [lib_importer.task_handle, c_bool32]
             self._check_code(conv(task._handle, c_bool32(True)), "RealTime.ConvLateErrorsToWarnings")
+            mode = lib.DAQmxSetRealTimeWaitForNextSampClkWaitMode  # sleep on the interrupt, not poll
+            mode.argtypes = [lib_importer.task_handle, ctypes.c_int32]
+            self._check_code(mode(task._handle, self.WAIT_FOR_INTERRUPT), "RealTime.WaitForNextSampClkWaitMode")
             wait = lib.DAQmxWaitForNextSampleClock
             wait.argtypes = [lib_importer.task_handle, ctypes.c_double, ctypes.POINTER(c_bool32)]
             task.start()
