@@ -47,6 +47,11 @@ def test_automatic_notebook_runs_the_process_and_reports_form_error():
     # form error of the order of Table 8.1's (57-66.5 um at most; here below that)
     m = re.search(r"simulated after_scan.csv: form error \(btm - up\) after: n (\d+), max ([0-9.]+) um", text)
     assert int(m.group(1)) == 7 and 0.0 < float(m.group(2)) < 66.5
+    # where the layer cut below the target line (at P_end), no deeper than the piezo gives
+    # under the largest cutting force (F / stiffness)
+    below, give = map(float, re.search(r"deepest ([0-9.]+) um below the target line .* the piezo gives "
+                                       r"([0-9.]+) um", text).groups())
+    assert below <= give
     # B.1's after-scan: max 16, mean 11.68 um, var 5.38 um^2 (tests/test_scan.py's hand check)
     assert re.search(r"appendix_b1_last_layer_150um.csv: form error \(btm - up\) after: n 31, "
                      r"max 16.00 um, mean 11.68 um, var 5.38 um\^2", text)
