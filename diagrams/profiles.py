@@ -1,10 +1,11 @@
 """Workpiece profiles from CSV, checked before a run against what the cell can reach.
 
-Format (the Appendix B scans, ``models/data/appendix_b*.csv``, and
-``models.surface.TwoLineSurface.from_csv``): ``#`` lines are comments; a header line
-with ``y_pos_mm`` and height columns in mm; the two scan lines are the columns ``up``
-and ``btm`` name, else the first two ``*_mm`` columns after ``y_pos_mm`` (in the
-Appendix B files ``zb_up_mm``, ``zb_btm_mm``: the surface before deburring).
+Format (read by ``models.scan.read_scan``, like the Appendix B scans
+``models/data/appendix_b*.csv`` and ``models.surface.TwoLineSurface.from_csv``): ``#``
+lines are comments; a header line with ``y_pos_mm`` and height columns in mm; the two
+scan lines are the columns ``up`` and ``btm`` name, else the before lines
+``zb_up_mm``, ``zb_btm_mm`` of an Appendix B file (the surface before deburring), else
+the only two ``*_mm`` height columns.
 
 ``load_profile_csv(path) -> (y_m, h_up_m, h_btm_m)`` (SI, m) refuses, in one line naming
 the file and the line: an empty file, a missing column, a value that is not a finite
@@ -22,20 +23,20 @@ Heights are relative (a scanner's zero is arbitrary); only their span matters.
 """
 from __future__ import annotations
 
-import csv
-import math
 from pathlib import Path
 
 import numpy as np
 
 from models.hexapod import HexapodModel
 from models.piezo import PiezoModel
+from models.scan import ScanError, read_scan
 
 __all__ = ["ProfileError", "load_profile_csv", "check_reach", "reach_limits"]
 
 
-class ProfileError(ValueError):
-    """A profile file is malformed or out of the cell's reach; names file and line."""
+class ProfileError(ScanError):
+    """A profile file is malformed or out of the cell's reach; names file and line (a
+    :class:`~models.scan.ScanError`, hence a one-line ValueError)."""
 
 
 def reach_limits(hexapod: HexapodModel | None = None, piezo: PiezoModel | None = None) -> dict:
@@ -88,55 +89,12 @@ def load_profile_csv(path, up: str | None = None, btm: str | None = None, *,
                      hexapod: HexapodModel | None = None, piezo: PiezoModel | None = None):
     """(y_m, h_up_m, h_btm_m) of a profile CSV (module docstring), checked for format and
     reach; ProfileError naming the file and line otherwise (also for an unreadable or
-    binary file)."""
-    path = Path(path)
+    binary file). The file is read by :func:`models.scan.read_scan`: the profile of an
+    Appendix B file is its before lines, of a 3-column file its two height columns."""
     try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise ProfileError(f"{path}: not a text (CSV) file") from None
-    except OSError as err:
-        raise ProfileError(f"{path}: cannot read the profile ({err.strerror})") from None
-    rows = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise ProfileError(f"{path}: empty profile (no header line and no data)")
-    head_line, head = rows[0]
-    header = [c.strip() for c in next(csv.reader([head]))]
-    if "y_pos_mm" not in header:
-        raise ProfileError(f"{path} line {head_line}: the header needs a 'y_pos_mm' column; "
-                           f"it has {header}")
-    iy = header.index("y_pos_mm")
-    heights = [c for c in header[iy + 1:] if c.endswith("_mm")]
-    names = [up if up is not None else (heights[0] if heights else "<up>_mm"),
-             btm if btm is not None else (heights[1] if len(heights) > 1 else "<btm>_mm")]
-    for name in names:
-        if name not in header:
-            raise ProfileError(f"{path} line {head_line}: height column {name!r} missing; "
-                               f"columns are {header}")
-    cols = [iy, header.index(names[0]), header.index(names[1])]
-    data, lines = [], []
-    for n, line in rows[1:]:
-        cells = [c.strip() for c in next(csv.reader([line]))]
-        vals = []
-        for c in cols:
-            label = header[c]
-            if c >= len(cells) or cells[c] == "":
-                raise ProfileError(f"{path} line {n}: no value in column {label!r}")
-            try:
-                v = float(cells[c])
-            except ValueError:
-                raise ProfileError(f"{path} line {n}: {label} = {cells[c]!r} is not a number") from None
-            if not math.isfinite(v):
-                raise ProfileError(f"{path} line {n}: {label} = {cells[c]} is not a finite number")
-            vals.append(v * 1e-3)
-        if data and not vals[0] > data[-1][0]:
-            raise ProfileError(f"{path} line {n}: y_pos_mm = {cells[cols[0]]} does not increase "
-                               f"(previous {data[-1][0] * 1e3:g} mm)")
-        data.append(vals)
-        lines.append(n)
-    if len(data) < 2:
-        raise ProfileError(f"{path}: needs at least 2 data lines after the header, has {len(data)}")
-    arr = np.asarray(data)
-    y, hu, hb = arr[:, 0], arr[:, 1], arr[:, 2]
-    check_reach(y, hu, hb, hexapod=hexapod, piezo=piezo, source=str(path), lines=lines)
+        scan = read_scan(path, up, btm, min_rows=2)
+    except ScanError as err:
+        raise ProfileError(str(err)) from None
+    y, (hu, hb) = scan.y, scan.profile
+    check_reach(y, hu, hb, hexapod=hexapod, piezo=piezo, source=str(Path(path)), lines=scan.lines)
     return y, hu, hb

@@ -11,7 +11,10 @@ heights of both scan lines before (``zb_up``, ``zb_btm``) and after (``za_up``,
 
 :func:`read_scan` also takes a single profile (``y_pos_mm`` plus two height columns in
 mm, the ``deburr run --profile`` format): it becomes the "after" lines. The form error is
-``za_btm - za_up`` at each position (models/form_error.py conventions).
+``za_btm - za_up`` at each position (models/form_error.py conventions). It is the one
+reader of this layout: ``diagrams.profiles.load_profile_csv``,
+``models.surface.TwoLineSurface.from_csv`` and ``models.surface.load_appendix_b`` are
+built on it (:attr:`Scan.profile`, :attr:`Scan.lines`).
 
 :func:`scan_from_surface` samples a simulated :class:`~models.surface.TwoLineSurface` the
 way the thesis's scan does: at the scan positions (point samples of both lines, linear
@@ -45,12 +48,14 @@ class ScanError(ValueError):
 class Scan:
     """Heights (m) of both scan lines at positions ``y`` (m, strictly increasing).
 
-    ``after``: (2, n) rows up, btm. ``before``: (2, n) or None.
+    ``after``: (2, n) rows up, btm. ``before``: (2, n) or None. ``lines``: the file line
+    of each position (:func:`read_scan`) or None.
     """
 
     y: np.ndarray
     after: np.ndarray
     before: np.ndarray | None = None
+    lines: tuple[int, ...] | None = None
 
     def __post_init__(self):
         y = np.asarray(self.y, float)
@@ -67,6 +72,15 @@ class Scan:
                 raise ValueError(f"scan {name} heights must be finite")
         if not np.all(np.isfinite(y)) or np.any(np.diff(y) <= 0):
             raise ValueError("scan positions y must be finite and strictly increasing")
+        if self.lines is not None and len(self.lines) != y.size:
+            raise ValueError(f"scan lines must number one per position ({y.size}), "
+                             f"got {len(self.lines)}")
+
+    @property
+    def profile(self) -> np.ndarray:
+        """(2, n) the surface as first scanned: the ``before`` lines if the scan has them
+        (an Appendix B file), else the ``after`` lines (a single profile)."""
+        return self.after if self.before is None else self.before
 
     @property
     def n(self) -> int:
@@ -89,56 +103,91 @@ def form_error_summary(stats: FormErrorStats) -> dict:
 
 
 # --------------------------------------------------------------------------- files
-def read_scan(path) -> Scan:
-    """Read an Appendix B scan (5 columns) or a single profile (``y_pos_mm`` + two
-    height columns, mm). Raises :class:`ScanError` naming the file and line."""
+def read_csv_lines(path, error: type[ValueError] = ValueError) -> list[tuple[int, list[str]]]:
+    """The non-blank, non-``#`` lines of a CSV file as ``(file line number, fields)``
+    (fields stripped). ``error`` (one line naming the file) if it cannot be read or is
+    not text. The one CSV lexer of the models' data files (scans, profiles, thesis tables)."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
-        raise ScanError(f"{path}: cannot read ({e.strerror})") from None
+        raise error(f"{path}: cannot read ({e.strerror})") from None
     except UnicodeDecodeError:
-        raise ScanError(f"{path}: not a text (CSV) file") from None
-    lines = [(k, line) for k, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
+        raise error(f"{path}: not a text (CSV) file") from None
+    return [(k, [f.strip() for f in next(csv.reader([line]))])
+            for k, line in enumerate(text.splitlines(), start=1)
+            if line.strip() and not line.lstrip().startswith("#")]
+
+
+def read_scan(path, up: str | None = None, btm: str | None = None, *,
+              min_rows: int = 1) -> Scan:
+    """Read a scan in the Appendix B format (module docstring) or a single profile.
+
+    Columns: all of :data:`COLUMNS` (before and after lines); else ``y_pos_mm`` plus
+    exactly two height columns in mm (``*_mm``), read as the ``after`` lines; ``up`` and
+    ``btm`` name the two height columns to read instead (a single profile). The scan
+    keeps the file line of each position (:attr:`Scan.lines`). Raises
+    :class:`ScanError`, one line naming the file, the line and what was expected, for an
+    unreadable, empty or binary file, a header without the columns, a row with another
+    number of fields than the header, a value that is not a finite number, positions
+    that do not increase strictly, or fewer than ``min_rows`` data lines.
+    """
+    path = Path(path)
+    lines = read_csv_lines(path, ScanError)
     if not lines:
-        raise ScanError(f"{path}: empty (expected a header line {','.join(COLUMNS)})")
-    header_line, header = lines[0][0], [h.strip() for h in next(csv.reader([lines[0][1]]))]
+        raise ScanError(f"{path}: empty (expected a header line {','.join(COLUMNS)} "
+                        f"or y_pos_mm plus two height columns in mm)")
+    header_line, header = lines[0]
     if "y_pos_mm" not in header:
-        raise ScanError(f"{path}: line {header_line}: header needs a 'y_pos_mm' column, got {header}")
-    if all(c in header for c in COLUMNS):
+        raise ScanError(f"{path} line {header_line}: the header needs a 'y_pos_mm' column "
+                        f"(positions in mm); it has {header}")
+    if up is not None or btm is not None:
+        heights = [h for h in header if h.endswith("_mm") and h != "y_pos_mm"]
+        chosen = [up if up is not None else next((h for h in heights if h != btm), "<up>_mm"),
+                  btm if btm is not None else next((h for h in heights if h != up), "<btm>_mm")]
+        for name in chosen:
+            if name not in header:
+                raise ScanError(f"{path} line {header_line}: height column {name!r} missing; "
+                                f"columns are {header}")
+        use = ["y_pos_mm"] + chosen
+    elif all(c in header for c in COLUMNS):
         use = list(COLUMNS)
     else:
         heights = [h for h in header if h.endswith("_mm") and h != "y_pos_mm"]
         if len(heights) != 2:
-            raise ScanError(f"{path}: line {header_line}: expected the columns {','.join(COLUMNS)} "
-                            f"or y_pos_mm plus two height columns in mm, got {header}")
+            raise ScanError(f"{path} line {header_line}: expected the columns {','.join(COLUMNS)} "
+                            f"or y_pos_mm plus two height columns in mm; it has {header}")
         use = ["y_pos_mm"] + heights
     idx = [header.index(c) for c in use]
     rows = []
-    for k, line in lines[1:]:
-        fields = next(csv.reader([line]))
+    for k, fields in lines[1:]:
+        where = f"{path} line {k}"
         if len(fields) != len(header):
-            raise ScanError(f"{path}: line {k}: {len(fields)} fields, the header has {len(header)}")
+            raise ScanError(f"{where}: {len(fields)} fields, expected {len(header)} like the "
+                            f"header (line {header_line})")
         vals = []
         for i, c in zip(idx, use):
+            if fields[i] == "":
+                raise ScanError(f"{where}: no value in column {c!r} (expected a number in mm)")
             try:
                 v = float(fields[i])
             except ValueError:
-                raise ScanError(f"{path}: line {k}: {c} = {fields[i].strip()!r} is not a number") from None
+                raise ScanError(f"{where}: {c} = {fields[i]!r} is not a number") from None
             if not math.isfinite(v):
-                raise ScanError(f"{path}: line {k}: {c} = {fields[i].strip()!r} is not finite")
+                raise ScanError(f"{where}: {c} = {fields[i]!r} is not a finite number")
             vals.append(v)
         if rows and not vals[0] > rows[-1][1][0]:
-            raise ScanError(f"{path}: line {k}: y_pos_mm = {vals[0]:g} does not increase "
-                            f"(previous {rows[-1][1][0]:g})")
+            raise ScanError(f"{where}: y_pos_mm = {vals[0]:g} does not increase "
+                            f"(previous {rows[-1][1][0]:g} mm)")
         rows.append((k, vals))
-    if not rows:
-        raise ScanError(f"{path}: no data rows after the header (line {header_line})")
+    if len(rows) < min_rows:
+        raise ScanError(f"{path}: needs at least {min_rows} data line{'s' if min_rows > 1 else ''} "
+                        f"after the header (line {header_line}), has {len(rows)}")
     a = np.array([v for _, v in rows]).T * 1e-3
+    at = tuple(k for k, _ in rows)
     if len(use) == 5:
-        return Scan(a[0], a[3:5], a[1:3])
-    return Scan(a[0], a[1:3], None)
+        return Scan(a[0], a[3:5], a[1:3], lines=at)
+    return Scan(a[0], a[1:3], None, lines=at)
 
 
 def write_scan(path, scan: Scan, comment: str = "") -> None:

@@ -37,7 +37,6 @@ peaks where they are, Fritsch & Carlson 1980, SIAM J. Numer. Anal. 17(2)) and :m
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -447,64 +446,49 @@ class TwoLineSurface:
     @classmethod
     def from_csv(cls, path, dy: float = DY_DEFAULT, up: str | None = None,
                  btm: str | None = None) -> "TwoLineSurface":
-        """Profile from a CSV file ('#' lines are comments), PCHIP onto the grid.
+        """Profile from a CSV file, PCHIP onto the grid: ``y_pos_mm`` plus two height
+        columns in mm, read by :func:`models.scan.read_scan` (``up``/``btm`` name them;
+        an Appendix B file gives its before lines, :attr:`models.scan.Scan.profile`).
+        Raises :class:`models.scan.ScanError` (a ValueError naming the file and line)."""
+        from models.scan import read_scan  # models.scan imports this module
 
-        Either SI columns ``y_m,h_up_m,h_btm_m`` or ``y_pos_mm`` plus two height columns
-        in mm: ``up``/``btm`` name them, else the first two ``*_mm`` columns after it.
-        """
-        cols = read_csv_columns(path)
-        if "y_m" in cols:
-            for name in ("h_up_m", "h_btm_m"):
-                if name not in cols:
-                    raise ValueError(f"{path}: column {name!r} missing (SI format y_m,h_up_m,h_btm_m)")
-            y, hu, hb = cols["y_m"], cols["h_up_m"], cols["h_btm_m"]
-        elif "y_pos_mm" in cols:
-            names = [c for c in cols if c.endswith("_mm") and c != "y_pos_mm"]
-            up = up if up is not None else (names[0] if len(names) > 0 else "<up>_mm")
-            btm = btm if btm is not None else (names[1] if len(names) > 1 else "<btm>_mm")
-            for name in (up, btm):
-                if name not in cols:
-                    raise ValueError(f"{path}: height column {name!r} missing; columns are {list(cols)}")
-            y, hu, hb = cols["y_pos_mm"] * 1e-3, cols[up] * 1e-3, cols[btm] * 1e-3
-        else:
-            raise ValueError(f"{path}: needs a position column 'y_m' (SI) or 'y_pos_mm'; "
-                             f"columns are {list(cols)}")
-        try:
-            return cls.from_profile(y, hu, hb, dy)
-        except ValueError as e:
-            raise ValueError(f"{path}: {e}") from None
+        scan = read_scan(path, up, btm, min_rows=2)
+        return cls.from_profile(scan.y, *scan.profile, dy)
 
 
 def read_csv_columns(path) -> dict:
-    """Numeric columns of a CSV file with a header line ('#' lines skipped)."""
+    """Numeric columns of a CSV table with a header line ('#' lines skipped; the thesis
+    tables in models/data); ValueError naming the file and line otherwise."""
+    from models.scan import read_csv_lines  # models.scan imports this module
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read ({e.strerror})") from None
-    rows = [r for r in csv.reader(line for line in text.splitlines()
-                                  if line.strip() and not line.lstrip().startswith("#"))]
-    if len(rows) < 2:
+    lines = read_csv_lines(path)
+    if len(lines) < 2:
         raise ValueError(f"{path}: needs a header line and at least one data row")
-    header = [h.strip() for h in rows[0]]
-    data = {h: [] for h in header}
-    for k, row in enumerate(rows[1:], start=2):
+    (header_line, header), data = lines[0], {h: [] for h in lines[0][1]}
+    for k, row in lines[1:]:
         if len(row) != len(header):
-            raise ValueError(f"{path}: data row {k} has {len(row)} fields, header has {len(header)}")
+            raise ValueError(f"{path} line {k}: {len(row)} fields, expected {len(header)} "
+                             f"like the header (line {header_line})")
         for h, v in zip(header, row):
             try:
                 data[h].append(float(v))
             except ValueError:
-                raise ValueError(f"{path}: column {h!r}, data row {k}: {v!r} is not a number") from None
+                raise ValueError(f"{path} line {k}: {h} = {v!r} is not a number") from None
     return {h: np.asarray(v) for h, v in data.items()}
 
 
 def load_appendix_b(figure: int) -> dict:
-    """Appendix B scan ``figure`` (1, 2, 3) in m: y, zb_up, zb_btm, za_up, za_btm."""
+    """Appendix B scan ``figure`` (1, 2, 3) in m: y, zb_up, zb_btm, za_up, za_btm
+    (read by :func:`models.scan.read_scan`)."""
+    from models.scan import read_scan  # models.scan imports this module
+
     if figure not in APPENDIX_B_FILES:
         raise ValueError(f"figure must be one of {sorted(APPENDIX_B_FILES)}, got {figure!r}")
-    cols = read_csv_columns(DATA / APPENDIX_B_FILES[figure])
-    out = {"y": cols["y_pos_mm"] * 1e-3}
-    for k in ("zb_up", "zb_btm", "za_up", "za_btm"):
-        out[k] = cols[f"{k}_mm"] * 1e-3
-    return out
+    path = DATA / APPENDIX_B_FILES[figure]
+    scan = read_scan(path)
+    if scan.before is None:
+        raise ValueError(f"{path}: expected the Appendix B columns zb_up_mm, zb_btm_mm, "
+                         f"za_up_mm, za_btm_mm")
+    return {"y": scan.y, "zb_up": scan.before[0], "zb_btm": scan.before[1],
+            "za_up": scan.after[0], "za_btm": scan.after[1]}

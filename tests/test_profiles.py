@@ -25,6 +25,33 @@ def test_appendix_b_scans_load_like_the_surface_reader(path):
     assert np.all(np.diff(y) > 0) and 1e-4 < hu.mean() < 2e-3  # ~1 mm high, in m
 
 
+@pytest.mark.parametrize("path", SCANS, ids=[p.name for p in SCANS])
+def test_appendix_b_profile_is_the_before_lines_read_independently(path):
+    """The profile of an Appendix B file is its before lines zb_up, zb_btm, as numpy's
+    own CSV reader reads them (mm -> m): the header is the first line not a comment."""
+    n_comments = next(i for i, line in enumerate(path.read_text().splitlines())
+                      if not line.startswith("#"))
+    ref = np.genfromtxt(path, delimiter=",", skip_header=n_comments, names=True)
+    y, hu, hb = load_profile_csv(path)
+    np.testing.assert_allclose(y, ref["y_pos_mm"] * 1e-3, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hu, ref["zb_up_mm"] * 1e-3, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(hb, ref["zb_btm_mm"] * 1e-3, rtol=0, atol=1e-12)
+
+
+def test_profile_columns_can_be_named_and_errors_are_scan_errors(tmp_path):
+    from models.scan import ScanError
+
+    p = tmp_path / "named.csv"
+    p.write_text("y_pos_mm,a_mm,b_mm,c_mm\n0,1,2,3\n1,1.5,2.5,3.5\n")
+    y, hu, hb = load_profile_csv(p, up="c_mm", btm="a_mm")
+    np.testing.assert_allclose([hu, hb], [[3e-3, 3.5e-3], [1e-3, 1.5e-3]], atol=1e-15)
+    # three height columns and none named: ambiguous, refused saying what was expected
+    with pytest.raises(ProfileError, match=r"named\.csv line 1: expected the columns "
+                       r"y_pos_mm,zb_up_mm,zb_btm_mm,za_up_mm,za_btm_mm or y_pos_mm plus two"):
+        load_profile_csv(p)
+    assert issubclass(ProfileError, ScanError) and issubclass(ProfileError, ValueError)
+
+
 def test_reach_limits_are_the_datasheet_figures():
     lim = reach_limits()
     assert lim["length_m"] == pytest.approx(45e-3)        # H-824: ±22.5 mm in Y
@@ -42,7 +69,8 @@ def _write(tmp_path, body, name="p.csv"):
 @pytest.mark.parametrize("body, line, words", [
     ("0,1,1\n1,nan,1\n", 4, "not a finite number"),
     ("0,1,1\n1,abc,1\n", 4, "is not a number"),
-    ("0,1,1\n1,1\n", 4, "no value in column 'zb_btm_mm'"),
+    ("0,1,1\n1,1\n", 4, "2 fields, expected 3 like the header (line 2)"),
+    ("0,1,1\n1,,1\n", 4, "no value in column 'zb_up_mm' (expected a number in mm)"),
     ("0,1,1\n2,1,1\n2,1,1\n", 5, "does not increase"),
     ("0,1,1\n2,1,1\n1,1,1\n", 5, "does not increase"),
     # 46 mm > the 45 mm the H-824 can feed; the first line beyond reach is named
@@ -61,7 +89,7 @@ def test_bad_rows_are_named(tmp_path, body, line, words):
 def test_empty_binary_and_headerless_files_are_refused(tmp_path):
     empty = tmp_path / "empty.csv"
     empty.write_text("# only a comment\n")
-    with pytest.raises(ProfileError, match="empty.csv: empty profile"):
+    with pytest.raises(ProfileError, match="empty.csv: empty \\(expected a header line y_pos_mm"):
         load_profile_csv(empty)
     binary = tmp_path / "bin.csv"
     binary.write_bytes(bytes(range(256)) * 4)

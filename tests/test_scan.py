@@ -40,6 +40,27 @@ def test_write_read_round_trip(tmp_path):
     np.testing.assert_allclose(back.before, after + 1e-4, atol=5e-10)
 
 
+def test_read_scan_keeps_file_lines_and_takes_named_columns(tmp_path):
+    """Each position keeps its file line (comments and blank lines counted); ``up``/``btm``
+    read two named columns as a single profile; ``profile`` is the before lines of an
+    Appendix B file and the lines read of a profile."""
+    p = tmp_path / "s.csv"
+    p.write_text("# c\ny_pos_mm,zb_up_mm,zb_btm_mm,za_up_mm,za_btm_mm\n0,1,2,3,4\n\n"
+                 "# gap\n0.5,1.1,2.1,3.1,4.1\n")
+    scan = read_scan(p)
+    assert scan.lines == (3, 6) and scan.n == 2
+    np.testing.assert_allclose(scan.profile, [[1e-3, 1.1e-3], [2e-3, 2.1e-3]], atol=1e-15)
+    one = read_scan(p, up="za_btm_mm", btm="zb_up_mm")
+    assert one.before is None and one.lines == (3, 6)
+    np.testing.assert_allclose(one.profile, [[4e-3, 4.1e-3], [1e-3, 1.1e-3]], atol=1e-15)
+    with pytest.raises(ScanError, match=r"s\.csv line 2: height column 'x_mm' missing"):
+        read_scan(p, up="x_mm")
+    with pytest.raises(ScanError, match=r"s\.csv: needs at least 3 data lines .*has 2"):
+        read_scan(p, min_rows=3)
+    with pytest.raises(ValueError, match="one per position"):
+        Scan(scan.y, scan.after, lines=(3,))
+
+
 def test_scan_from_surface_samples_and_rounds():
     """A surface with a 20 µm step between the lines and a linear slope: the scan reads
     both at the 31 positions, rounded to the 1 µm of Appendix B."""
@@ -68,11 +89,14 @@ def test_line_scatter_needs_rng_and_is_seeded():
 
 @pytest.mark.parametrize("text, where", [
     ("", "empty"),
-    ("y_pos_mm,a_mm,b_mm\n", "no data rows"),
+    ("y_pos_mm,a_mm,b_mm\n", r"needs at least 1 data line after the header \(line 1\), has 0"),
+    ("y_pos_mm,a_mm,b_mm,c_mm\n0,1,1,1\n", "line 1: expected the columns y_pos_mm,zb_up_mm"),
+    ("y_pos_mm,a_mm,b_mm\n0,1,\n", "line 2: no value in column 'b_mm'"),
     ("y_pos_mm,a_mm,b_mm\n0,1,1\n0.5,nan,1\n", "line 3"),
     ("y_pos_mm,a_mm,b_mm\n0,1,1\n0,1,1\n", "line 3: y_pos_mm = 0 does not increase"),
-    ("y_pos_mm,a_mm,b_mm\n0,1,1\n0.5,1\n", "line 3: 2 fields"),
-    ("# c\ny_pos_mm,a_mm,b_mm\n0,1,x\n", "line 3: b_mm = 'x'"),
+    ("y_pos_mm,a_mm,b_mm\n0,1,1\n0.5,1\n", r"bad.csv line 3: 2 fields, expected 3 like the header \(line 1\)"),
+    ("# c\ny_pos_mm,a_mm,b_mm\n0,1,x\n", "line 3: b_mm = 'x' is not a number"),
+    ("y_pos_mm,a_mm,b_mm\n0,1,inf\n", "line 2: b_mm = 'inf' is not a finite number"),
     ("y,a_mm,b_mm\n0,1,1\n", "y_pos_mm"),
 ])
 def test_bad_scan_files_are_refused_naming_file_and_line(tmp_path, text, where, capsys):

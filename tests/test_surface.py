@@ -101,18 +101,23 @@ def test_from_csv_formats_and_errors(tmp_path):
     p.write_text("# comment\ny_pos_mm,a_mm,b_mm\n0,1.0,1.1\n1,1.2,1.3\n2,1.0,1.0\n")
     s = TwoLineSurface.from_csv(p)
     assert s.y_end == pytest.approx(2e-3) and s.resample_at([1e-3])[1, 0] == pytest.approx(1.3e-3)
-    q = tmp_path / "si.csv"
-    q.write_text("y_m,h_up_m,h_btm_m\n0,0.001,0.001\n0.001,0.002,0.002\n")
-    assert TwoLineSurface.from_csv(q).h_btm.max() == pytest.approx(2e-3)
+    # up/btm pick the columns (here swapped)
+    assert TwoLineSurface.from_csv(p, up="b_mm", btm="a_mm").resample_at([1e-3])[0, 0] == \
+        pytest.approx(1.3e-3)
+    # read by models.scan.read_scan: one line naming the file and line and what was expected
     bad = tmp_path / "bad.csv"
-    bad.write_text("y_m,h_up_m\n0,1\n1,2\n")
-    with pytest.raises(ValueError, match=r"bad\.csv.*h_btm_m"):
+    bad.write_text("y_m,h_up_m,h_btm_m\n0,0.001,0.001\n0.001,0.002,0.002\n")
+    with pytest.raises(ValueError, match=r"bad\.csv line 1: the header needs a 'y_pos_mm'"):
         TwoLineSurface.from_csv(bad)
     nan = tmp_path / "nan.csv"
     nan.write_text("y_pos_mm,u_mm,b_mm\n0,1,x\n")
-    with pytest.raises(ValueError, match=r"nan\.csv.*'b_mm'"):
+    with pytest.raises(ValueError, match=r"nan\.csv line 2: b_mm = 'x' is not a number"):
         TwoLineSurface.from_csv(nan)
-    with pytest.raises(ValueError, match="c_mm"):
+    one = tmp_path / "one.csv"
+    one.write_text("y_pos_mm,u_mm,b_mm\n0,1,1\n")
+    with pytest.raises(ValueError, match=r"one\.csv: needs at least 2 data lines"):
+        TwoLineSurface.from_csv(one)
+    with pytest.raises(ValueError, match=r"mm\.csv line 2: height column 'c_mm' missing"):
         TwoLineSurface.from_csv(p, btm="c_mm")
 
 
