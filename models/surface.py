@@ -465,7 +465,8 @@ def read_csv_columns(path) -> dict:
     lines = read_csv_lines(path)
     if len(lines) < 2:
         raise ValueError(f"{path}: needs a header line and at least one data row")
-    (header_line, header), data = lines[0], {h: [] for h in lines[0][1]}
+    header_line, header = lines[0]
+    data = {h: [] for h in header}
     for k, row in lines[1:]:
         if len(row) != len(header):
             raise ValueError(f"{path} line {k}: {len(row)} fields, expected {len(header)} "

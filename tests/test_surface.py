@@ -121,6 +121,23 @@ def test_from_csv_formats_and_errors(tmp_path):
         TwoLineSurface.from_csv(p, btm="c_mm")
 
 
+def test_table_reader_names_file_and_line(tmp_path):
+    """read_csv_columns (the thesis tables) shares read_scan's lexer: comments skipped,
+    errors name the file's own line."""
+    from models.surface import read_csv_columns
+
+    t = tmp_path / "t.csv"
+    t.write_text("# table\nexp_no,f_N\n1,2.5\n\n2,3.5\n")
+    cols = read_csv_columns(t)
+    assert list(cols) == ["exp_no", "f_N"] and cols["f_N"].tolist() == [2.5, 3.5]
+    t.write_text("# table\nexp_no,f_N\n1,2.5\n2,x\n")
+    with pytest.raises(ValueError, match=r"t\.csv line 4: f_N = 'x' is not a number"):
+        read_csv_columns(t)
+    t.write_text("exp_no,f_N\n1\n")
+    with pytest.raises(ValueError, match=r"t\.csv line 2: 1 fields, expected 2"):
+        read_csv_columns(t)
+
+
 def test_resample_and_constructor_validation():
     s = TwoLineSurface.flat(1e-3)
     with pytest.raises(ValueError, match="y_positions"):
