@@ -40,8 +40,16 @@ is that minus the tool offsets):
    the limit, a layer that cannot be cut within the limit, or a process-time limit; the
    reason is kept.
 
-Excessive force: the resultant of the estimated (Fn, Ft) above the limit of the depth of
-cut the tool meets (models/force_limit.ForceLimit x ``limit_scale``). Force above it is
+Feed (§9.5): a layer pass runs at ``ProcessPlan.feed_for(depth)`` (the feed-rate network
+at the desired load and spindle speed), the search, the touches and the cleaning pass at
+``feed``. The supervisor paces its cutting moves itself: ``Memory.cmd`` is the goal of a
+move and ``Memory.out``, the command it sends, approaches it at the pass's feed in the
+:data:`PACED` states (at once otherwise: the hexapod then moves at its set velocity, the
+fastest feed); a move has arrived when ``out`` has reached ``cmd`` and the measured pose
+is within ``ARRIVED`` of it.
+
+Excessive force: the resultant of the estimated (Fn, Ft) above the limit (at the pass's
+feed) of the depth of cut the tool meets (models/force_limit.ForceLimit x ``limit_scale``). Force above it is
 avoided: the ramp step starts on the first sample above ``guard`` x limit (0.98: the
 reaction takes the estimator's and the supervisor's tick, docs/assumptions.md).
 
