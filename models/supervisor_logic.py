@@ -62,8 +62,9 @@ in ``ProcessPlan.map_cell`` bins along Y, m; +inf where no pass has been): every
 pass it records the level of the tool's lowest generator plus ``ProcessPlan.residual(Fn,
 Ft)`` (the deflection of the tool and the structural loop at the measured forces; the
 level alone without contact, an upper bound), and the limit is taken at the largest of
-the pass's nominal depth and the map's material above the pass level within one tool
-radius ahead (the part of the profile the tool's circle can reach). Without a
+the pass's nominal depth and the height above the pass level of the material the tool's
+circle engages ahead (the map's bins within one tool radius whose material lies above
+the circle). Without a
 ``residual`` model the map is off and every pass is limited at its nominal depth.
 """
 from __future__ import annotations
@@ -355,10 +356,12 @@ class SupervisorLogic:
         return min(max(int(round((y - self._map_y0) / self.plan.map_cell)), 0), self._map_n - 1)
 
     def depth_met(self, m: Memory, y: float) -> float:
-        """Depth of cut (m) the tool's circle meets ahead of ``y`` at the pass level by the
-        map (module docstring): the largest material height above the level less the
-        circle's sag, over the bins one to ``tool_radius`` ahead (the bin under the tool
-        holds this pass's own record); 0 where the map knows nothing."""
+        """Depth of cut (m) the tool meets ahead of ``y`` at the pass level by the map
+        (module docstring): the largest height above the level of the material the tool's
+        circle engages (above the circle's sag there), over the bins one to
+        ``tool_radius`` ahead (the bin under the tool holds this pass's own record). On a
+        flat layer that is the layer's depth; at a face it is the face's height once the
+        circle reaches it. 0 where the map knows nothing or nothing is engaged."""
         mat = m.material
         if not mat:
             return 0.0
@@ -366,15 +369,16 @@ class SupervisorLogic:
         key = (i, d, m.level)
         if m.met_cache[:3] == key:  # bins ahead change only when the tool moves on
             return m.met_cache[3]
-        best = -math.inf
+        best, lv = -math.inf, m.level
         for k in range(1, self._reach + 1):
             j = i + d * k
             if j < 0 or j >= n:
                 break
-            v = mat[j] - self._sag[k]
-            if best < v < math.inf:  # +inf: no pass has been there
+            v = mat[j]
+            # +inf: no pass has been there; below the circle: not engaged yet
+            if best < v < math.inf and v - self._sag[k] > lv:
                 best = v
-        met = best - m.level if best > -math.inf else 0.0
+        met = best - lv if best > -math.inf else 0.0
         object.__setattr__(m, "met_cache", key + (met,))  # a cache, not part of the record
         return met
 

@@ -119,16 +119,18 @@ def test_depth_met_sees_a_face_ahead_through_the_tool_circle():
     r = lg.plan.tool_radius
     # a face 300 um above the pass level at y = 2 mm; unknown (never passed) elsewhere
     m = _set_map(lg, m, {2.0e-3: 300e-6}, level=0.0, direction=1.0)
+    # the circle (radius 2 mm) engages the face once its sag there is below 300 um,
+    # i.e. within 1.07 mm; then the depth met is the face's height
     for x in (0.3e-3, 0.6e-3, 1.0e-3):
-        sag = r - math.sqrt(r * r - x * x)  # the circle's height x ahead of its bottom
-        assert lg.depth_met(m, 2.0e-3 - x) == pytest.approx(300e-6 - sag, abs=1e-9)
+        assert r - math.sqrt(r * r - x * x) < 300e-6
+        assert lg.depth_met(m, 2.0e-3 - x) == pytest.approx(300e-6, abs=1e-9)
+    assert lg.depth_met(m, 2.0e-3 - 1.1e-3) == 0.0  # the circle is 330 um above it there
     assert lg.depth_met(m, 2.0e-3 - 1.2 * r) == 0.0  # beyond the circle's reach
     assert lg.depth_met(m, 2.0e-3) == 0.0  # the bin under the tool is this pass's own
     # a -Y pass looks the other way
     import dataclasses
     back = dataclasses.replace(m, direction=-1.0, met_cache=())
-    assert lg.depth_met(back, 2.5e-3) == pytest.approx(300e-6 - (r - math.sqrt(r * r - 0.25e-6)),
-                                                       abs=1e-9)
+    assert lg.depth_met(back, 2.5e-3) == pytest.approx(300e-6, abs=1e-9)
     assert lg.depth_met(back, 1.5e-3) == 0.0
 
 
