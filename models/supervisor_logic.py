@@ -70,7 +70,8 @@ the circle). Without a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -322,6 +323,25 @@ class Memory:
         return self
 
 
+_MEMORY_FIELDS = frozenset(f.name for f in dataclasses.fields(Memory))
+
+
+def replace(m, **changes):
+    """``dataclasses.replace`` of a :class:`Memory` without running its ``__init__`` (43
+    fields: ~20 µs a tick on a quiet core, most of the supervisor's budget, against ~1 µs
+    for a dict copy); other dataclasses go to ``dataclasses.replace``."""
+    if type(m) is not Memory:
+        return dataclasses.replace(m, **changes)
+    bad = changes.keys() - _MEMORY_FIELDS
+    if bad:
+        raise TypeError(f"Memory has no field(s) {sorted(bad)}")
+    new = object.__new__(Memory)
+    d = new.__dict__
+    d.update(m.__dict__)
+    d.update(changes)
+    return new
+
+
 class SupervisorLogic:
     """Step function of the state machine (module docstring)."""
 
@@ -332,6 +352,7 @@ class SupervisorLogic:
                                   time_step=self.dt)
         self._ty, self._tz = plan.tool_offset
         self._fn = self._ft = 0.0
+        self._lim_key, self._lim = None, math.nan
         # the map spans the passes' reach: the front edge and P_end, one tool diameter out
         self._map_y0 = plan.front - 2.0 * plan.tool_radius
         self._map_n = int(math.ceil((plan.y_end + 2.0 * plan.tool_radius - self._map_y0)
@@ -424,10 +445,11 @@ class SupervisorLogic:
         """One tick: the record after it (``m`` itself if nothing changed). ``f_old``: the
         normal force ``collision_window`` ago (the caller keeps the window). ``Memory.out``
         is the pose command to send."""
-        return self._pace(self._step(m, t, pose, hex_status, ft_status, forces, speed,
-                                     load_percent, piezo_pos, f_old))
+        new = self._step(m, t, pose, hex_status, ft_status, forces, speed, load_percent,
+                         piezo_pos, f_old)
+        return self._pace(new, fresh=new is not m)
 
-    def _pace(self, m: Memory) -> Memory:
+    def _pace(self, m: Memory, fresh: bool = False) -> Memory:
         """Move the sent command ``out`` toward the goal ``cmd``: at the pass's feed along
         the straight line while touching, cutting and stepping (the hexapod's set velocity
         is the fastest feed; §9.5 picks a feed per pass), at once otherwise (the hexapod
@@ -436,22 +458,30 @@ class SupervisorLogic:
         if out == cmd:
             return m
         if m.state not in PACED or not out:
-            return replace(m, out=cmd)
-        dy, dz = cmd[1] - out[1], cmd[2] - out[2]
-        d = math.hypot(dy, dz)
-        s = (m.feed if math.isfinite(m.feed) else self.plan.feed) * self.dt
-        if d <= s:
-            return replace(m, out=cmd)
-        k = s / d
-        o = list(cmd)
-        o[1], o[2] = out[1] + k * dy, out[2] + k * dz
-        return replace(m, out=tuple(o))
+            o = cmd
+        else:
+            dy, dz = cmd[1] - out[1], cmd[2] - out[2]
+            d = math.hypot(dy, dz)
+            s = (m.feed if math.isfinite(m.feed) else self.plan.feed) * self.dt
+            if d <= s:
+                o = cmd
+            else:
+                k = s / d
+                o = list(cmd)
+                o[1], o[2] = out[1] + k * dy, out[2] + k * dz
+                o = tuple(o)
+        if fresh:  # made this tick and not yet shared: set it instead of a second copy
+            object.__setattr__(m, "out", o)
+            return m
+        return replace(m, out=o)
 
     def _step(self, m, t, pose, hex_status, ft_status, forces, speed, load_percent,
               piezo_pos, f_old):
         p = self.plan
-        y, z = pose[1] + self._ty, pose[2] + self._tz
-        fn, ft = forces[0], forces[1]
+        # Python floats: NumPy scalars make every later operation (and round) slower
+        y, z = float(pose[1]) + self._ty, float(pose[2]) + self._tz
+        fn, ft = float(forces[0]), float(forces[1])
+        hex_status, ft_status, f_old = float(hex_status), float(ft_status), float(f_old)
         f = math.sqrt(fn * fn + ft * ft)  # resultant: the limit is on it (Table 8.3)
         # touches and collisions on Fn: Ft comes from the torque over the 2 mm radius,
         # ~5x noisier (eq. 6.2)
@@ -634,9 +664,14 @@ class SupervisorLogic:
     def _s_search(self, m, t, y, z, f, speed, piezo):
         p = self.plan
         depth = max(m.pass_depth, self.depth_met(m, y))
-        lim = p.limit(depth, m.feed if math.isfinite(m.feed) else None)
-        m = replace(m, max_force_over_limit=max(m.max_force_over_limit, f / lim),
-                    depth_met_max=max(m.depth_met_max, depth))
+        key = (depth, m.feed)
+        if key != self._lim_key:  # the depth met changes per map bin, not per tick
+            self._lim_key = key
+            self._lim = p.limit(depth, m.feed if math.isfinite(m.feed) else None)
+        lim = self._lim
+        if f / lim > m.max_force_over_limit or depth > m.depth_met_max:
+            m = replace(m, max_force_over_limit=max(m.max_force_over_limit, f / lim),
+                        depth_met_max=max(m.depth_met_max, depth))
         if f > p.guard * lim:
             return self._ramp(m, t, y, z)
         m = self._record(m, y, z)

@@ -178,3 +178,24 @@ def test_safe_stop_on_ft_saturation(tmp_path, monkeypatch):
     assert m.state == "SAFE_STOP" and "F/T sensor saturated" in m.reason
     ts, st = series["ft_sensor.status"]
     assert st[:, 0].max() == 1.0
+
+
+def test_layer_feed_comes_from_the_network_and_paces_the_cut(tmp_path):
+    # §9.5: with a desired load the feed network picks each layer's feed (0.2-0.6 mm/s,
+    # §8.4); the supervisor paces the cut at it, the search stays at the set feed
+    from models.feed_rate_network import FeedRateNetworks
+
+    sc = wall_scenario(tmp_path, 0.3, name="feed", load_percent=20.0)
+    a, ctx, series = simulate(sc, library=None,
+                              until=lambda m: m.passes >= 2 and m.state != "GRIND")
+    m = a.memory(ctx)
+    want = FeedRateNetworks.load_default().feed_rate(20.0, m.layers[0], 30000.0)
+    assert 0.2e-3 < want < 0.6e-3  # inside the range: the network decides, no clip
+    assert m.feeds[0] == pytest.approx(0.2e-3) and m.feeds[1] == pytest.approx(want)
+    assert a.cell.models.hexapod.max_velocity == pytest.approx(0.6e-3)  # VLS: fastest feed
+    tp, pose = series["hexapod.pose_measured"]
+    for name, feed in (("SEARCH", 0.2e-3), ("GRIND", want)):
+        t0, t1, _ = next(s for s in state_spans(series) if s[2] == name)
+        sel = (tp > t0 + 0.2) & (tp < min(t1, t0 + 2.0) - 0.2)
+        v = np.diff(pose[sel, 1]) / np.diff(tp[sel])
+        assert np.median(v) == pytest.approx(feed, rel=0.02), name
