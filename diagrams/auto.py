@@ -328,7 +328,8 @@ def build_auto(scenario, options: AutoOptions | None = None, library="default") 
                 ("piezo.command_voltage", sup.GetOutputPort("piezo_command_voltage"), "V"),
                 ("hexapod.pose_command", sup.GetOutputPort("pose_command"),
                  UNITS["hexapod.pose_command"]),
-                ("supervisor.state", sup.GetOutputPort("state"), UNITS["supervisor.state"])]
+                ("supervisor.state", sup.GetOutputPort("state"), UNITS["supervisor.state"]),
+                ("supervisor.force_limit", sup.GetOutputPort("force_limit"), "N")]
     loggers = add_signal_loggers(b, signals, dt)
     diagram = b.Build()
     diagram.set_name(f"auto:{scenario.name}")

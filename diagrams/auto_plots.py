@@ -23,8 +23,9 @@ def _spans(series):
 
 
 def plot_auto_forces(series, limits: dict, path: Path, title: str = ""):
-    """Estimated resultant force, the limit of each pass's depth (dashed) and the states
-    as coloured spans behind (legend of the states below the axes, not over the data)."""
+    """Estimated resultant force, the limit the supervisor applied while cutting (dashed:
+    at the depth of cut the tool met) and the states as coloured spans behind (legend of
+    the states below the axes, not over the data)."""
     fig, ax = plt.subplots(figsize=(11, 4.8))
     seen = set()
     for t0, t1, name in _spans(series):
@@ -37,10 +38,21 @@ def plot_auto_forces(series, limits: dict, path: Path, title: str = ""):
         t, d = series["display.forces"]
         ax.plot(t, np.hypot(d[:, 0], d[:, 1]), lw=0.6, color="k", label="resultant (estimated)")
         ax.plot(t, d[:, 0], lw=0.5, color="tab:blue", alpha=0.7, label="Fn (estimated)")
-    styles = ["--", "-.", ":", (0, (5, 1))]
-    for i, (depth_um, lim) in enumerate(sorted(limits.items(), key=lambda kv: float(kv[0]))):
-        ax.axhline(lim, color="tab:red", lw=0.9, ls=styles[i % len(styles)],
-                   label=f"limit {float(depth_um):.0f} um: {lim:.2f} N")
+    if "supervisor.force_limit" in series:
+        # the limit the supervisor applied (at the depth of cut the tool met), where it cut
+        t, lim = series["supervisor.force_limit"]
+        cutting = np.zeros(t.size, bool)
+        for t0, t1, name in _spans(series):
+            if name in ("SEARCH", "GRIND", "CLEANING"):
+                cutting |= (t >= t0) & (t <= t1)
+        shown = np.where(cutting & (lim[:, 0] > 0), lim[:, 0], np.nan)
+        ax.plot(t, shown, color="tab:red", lw=1.0, ls="--",
+                label="limit at the depth of cut met")
+    else:  # recordings from before the limit was logged: the nominal layers' limits
+        styles = ["--", "-.", ":", (0, (5, 1))]
+        for i, (depth_um, lim) in enumerate(sorted(limits.items(), key=lambda kv: float(kv[0]))):
+            ax.axhline(lim, color="tab:red", lw=0.9, ls=styles[i % len(styles)],
+                       label=f"limit {float(depth_um):.0f} um: {lim:.2f} N")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("force (N)")
     ax.set_title(title or "force and supervisor states")

@@ -307,6 +307,7 @@ class Memory:
     selected: tuple = ()  # the layers of the selection at LAYER_SELECT (§9.4)
     material: tuple = ()  # material map: top height per bin (m, +inf unknown; () off)
     depth_met_max: float = 0.0  # largest depth of cut met (m) the limit was taken at
+    limit_now: float = 0.0  # N, the excessive-force limit of the last cutting tick
     met_cache: tuple = field(default=(), compare=False)  # (bin, dir, level, depth met)
     material_before: tuple = ()  # the map when the current pass began
     out: tuple = ()  # the pose command sent: ``cmd`` approached at ``feed`` while cutting
@@ -669,9 +670,9 @@ class SupervisorLogic:
             self._lim_key = key
             self._lim = p.limit(depth, m.feed if math.isfinite(m.feed) else None)
         lim = self._lim
-        if f / lim > m.max_force_over_limit or depth > m.depth_met_max:
+        if f / lim > m.max_force_over_limit or depth > m.depth_met_max or lim != m.limit_now:
             m = replace(m, max_force_over_limit=max(m.max_force_over_limit, f / lim),
-                        depth_met_max=max(m.depth_met_max, depth))
+                        depth_met_max=max(m.depth_met_max, depth), limit_now=lim)
         if f > p.guard * lim:
             return self._ramp(m, t, y, z)
         m = self._record(m, y, z)

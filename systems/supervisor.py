@@ -13,6 +13,8 @@ outputs  ``pose_command`` (6) -> hexapod.pose_command
          ``piezo_command_voltage`` (1, V; 0-10 V = 0-1 mm) -> piezo.command_voltage
          ``spindle_speed_command`` (1, rad/s) -> spindle.speed_command
          ``state`` (1: code of ``models.supervisor_logic.STATES``), for logging
+         ``force_limit`` (1, N): the excessive-force limit of the last cutting tick
+         (at the depth of cut the tool meets), for logging
 All outputs are state output ports (no Python output callbacks).
 """
 from __future__ import annotations
@@ -46,6 +48,7 @@ class Supervisor(LeafSystem):
         self._volt = self.DeclareDiscreteState(1)
         self._speed = self.DeclareDiscreteState(1)
         self._code = self.DeclareDiscreteState(BasicVector([float(CODE[m0.state])]))
+        self._limit = self.DeclareDiscreteState(1)  # N, for logging (Memory.limit_now)
         # collision window: the last n normal forces and the ring index
         self._n = self.logic.rule.n
         self._ring = self.DeclareDiscreteState(self._n + 1)
@@ -54,13 +57,14 @@ class Supervisor(LeafSystem):
         self.DeclareStateOutputPort("piezo_command_voltage", self._volt)
         self.DeclareStateOutputPort("spindle_speed_command", self._speed)
         self.DeclareStateOutputPort("state", self._code)
+        self.DeclareStateOutputPort("force_limit", self._limit)
 
     def _update(self, context, state):
         ins = self._in
         pose = ins[0].Eval(context)
         forces = ins[3].Eval(context)
         m = context.get_abstract_state(0).get_value()
-        ring = state.get_mutable_discrete_state(4).get_mutable_value()
+        ring = state.get_mutable_discrete_state(self._ring).get_mutable_value()
         k = int(ring[self._n])
         f_old = ring[k]
         fn = forces[0]
@@ -80,6 +84,8 @@ class Supervisor(LeafSystem):
             state.get_mutable_discrete_state(2).set_value([new.spindle])
         if new.state != m.state:
             state.get_mutable_discrete_state(3).set_value([float(CODE[new.state])])
+        if new.limit_now != m.limit_now:
+            state.get_mutable_discrete_state(self._limit).set_value([new.limit_now])
 
     def memory(self, root_context) -> Memory:
         """The supervisor's record in the root ``root_context`` of a diagram holding it."""

@@ -115,7 +115,17 @@ def test_force_never_above_the_limit(peak_run, small_runs):
         assert m.max_force_over_limit <= 1.0, a.diagram.get_name()
         td, f = series["display.forces"]
         cap = max(a.plan.limit(d) for d in a.plan.layer_sizes)
-        assert np.hypot(f[:, 0], f[:, 1]).max() <= cap
+        fr = np.hypot(f[:, 0], f[:, 1])
+        assert fr.max() <= cap
+        # the logged limit (at the depth of cut met) holds at every cutting tick; the
+        # supervisor reacts one tick after the force it sees, so the limit of the tick
+        # before counts too
+        tl, lim = series["supervisor.force_limit"]
+        lim = np.maximum(lim[:, 0], np.r_[lim[0, 0], lim[:-1, 0]])
+        for t0, t1, name in state_spans(series):
+            if name in ("SEARCH", "GRIND", "CLEANING"):
+                sel = (td > t0) & (td < t1) & (lim > 0)
+                assert np.all(fr[sel] <= lim[sel]), (name, t0)
 
 
 def test_small_wall_completes_on_the_target_line(small_runs):
