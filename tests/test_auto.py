@@ -115,7 +115,17 @@ def test_force_never_above_the_limit(peak_run, small_runs):
         assert m.max_force_over_limit <= 1.0, a.diagram.get_name()
         td, f = series["display.forces"]
         cap = max(a.plan.limit(d) for d in a.plan.layer_sizes)
-        assert np.hypot(f[:, 0], f[:, 1]).max() <= cap
+        fr = np.hypot(f[:, 0], f[:, 1])
+        assert fr.max() <= cap
+        # the logged limit (at the depth of cut met) holds at every cutting tick; the
+        # supervisor reacts one tick after the force it sees, so the limit of the tick
+        # before counts too
+        tl, lim = series["supervisor.force_limit"]
+        lim = np.maximum(lim[:, 0], np.r_[lim[0, 0], lim[:-1, 0]])
+        for t0, t1, name in state_spans(series):
+            if name in ("SEARCH", "GRIND", "CLEANING"):
+                sel = (td > t0) & (td < t1) & (lim > 0)
+                assert np.all(fr[sel] <= lim[sel]), (name, t0)
 
 
 def test_small_wall_completes_on_the_target_line(small_runs):
@@ -178,3 +188,24 @@ def test_safe_stop_on_ft_saturation(tmp_path, monkeypatch):
     assert m.state == "SAFE_STOP" and "F/T sensor saturated" in m.reason
     ts, st = series["ft_sensor.status"]
     assert st[:, 0].max() == 1.0
+
+
+def test_layer_feed_comes_from_the_network_and_paces_the_cut(tmp_path):
+    # §9.5: with a desired load the feed network picks each layer's feed (0.2-0.6 mm/s,
+    # §8.4); the supervisor paces the cut at it, the search stays at the set feed
+    from models.feed_rate_network import FeedRateNetworks
+
+    sc = wall_scenario(tmp_path, 0.3, name="feed", load_percent=20.0)
+    a, ctx, series = simulate(sc, library=None,
+                              until=lambda m: m.passes >= 2 and m.state != "GRIND")
+    m = a.memory(ctx)
+    want = FeedRateNetworks.load_default().feed_rate(20.0, m.layers[0], 30000.0)
+    assert 0.2e-3 < want < 0.6e-3  # inside the range: the network decides, no clip
+    assert m.feeds[0] == pytest.approx(0.2e-3) and m.feeds[1] == pytest.approx(want)
+    assert a.cell.models.hexapod.max_velocity == pytest.approx(0.6e-3)  # VLS: fastest feed
+    tp, pose = series["hexapod.pose_measured"]
+    for name, feed in (("SEARCH", 0.2e-3), ("GRIND", want)):
+        t0, t1, _ = next(s for s in state_spans(series) if s[2] == name)
+        sel = (tp > t0 + 0.2) & (tp < min(t1, t0 + 2.0) - 0.2)
+        v = np.diff(pose[sel, 1]) / np.diff(tp[sel])
+        assert np.median(v) == pytest.approx(feed, rel=0.02), name
