@@ -41,7 +41,8 @@ def test_automatic_notebook_runs_the_process_and_reports_form_error():
     searching, lim = map(float, re.search(r"while searching ([0-9.]+) N \(limit of a 150 um cut ([0-9.]+) N\)",
                                           text).groups())
     assert 0.5 * lim < searching <= lim
-    ratio = float(re.search(r"max force / limit ([0-9.]+)", text).group(1))
+    # and every cutting sample below the limit the supervisor applied (its logged series)
+    ratio = float(re.search(r"max force / applied limit while cutting ([0-9.]+)", text).group(1))
     assert 0.5 < ratio <= 1.0
     # the simulated after-scan: 7 positions every 0.5 mm on 3 mm, the deflected tool's
     # form error of the order of Table 8.1's (57-66.5 um at most; here below that)
