@@ -41,9 +41,8 @@ from pathlib import Path
 
 from diagrams.scenario import ScenarioError, builtin_scenarios, load_scenario
 
-# the automatic process (auto_appendix_b1) becomes the default once it completes its
-# runs (issue 7: it still ends in a safe stop on repeated 150 µm layers)
-DEFAULT_SCENARIO = "teleop_sine"
+# the thesis's main result: automatic deburring of the Appendix B.1 workpiece (§9-10)
+DEFAULT_SCENARIO = "auto_appendix_b1"
 #: exit codes (README "Exit codes")
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
 

@@ -14,9 +14,13 @@ def test_appendix_b_scenarios_have_the_thesis_last_layers(k, last):
     assert options_of(sc).last_layer_um == last
 
 
-def test_default_run_is_a_scenario_that_completes():
-    # auto_appendix_b1 becomes the default when the automatic process completes (issue 7)
-    assert cli.DEFAULT_SCENARIO == "teleop_sine"
+def test_default_run_is_the_automatic_process_on_appendix_b1():
+    # issue 7: `deburr run` with no scenario runs the process on the Appendix B.1 workpiece
+    # (its completion is measured in benchmarks/process_comparison.py; tests/test_auto.py
+    # completes the same process on a small wall)
+    assert cli.DEFAULT_SCENARIO == "auto_appendix_b1"
+    sc = load_scenario(cli.DEFAULT_SCENARIO)
+    assert controller_kind(sc) == "auto" and sc.workpiece.shape == "appendix_b1"
 
 
 def test_a_bad_process_is_refused_naming_the_key():
@@ -33,6 +37,7 @@ def test_auto_diagram_talks_to_the_cell_through_its_ports():
     for name in ("hexapod.pose_command", "piezo.command_voltage", "spindle.speed_command"):
         assert cell.GetInputPort(name).size() >= 1
     sup = a.diagram.GetSubsystemByName("supervisor")
-    assert sup.num_input_ports() == 7 and sup.num_output_ports() == 4
+    assert sup.num_input_ports() == 7 and sup.num_output_ports() == 5
+    assert "supervisor.force_limit" in a.loggers
     assert "supervisor.state" in a.loggers
     assert a.plan.process == "zigzag" and a.plan.last_layer == pytest.approx(150e-6)

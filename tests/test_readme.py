@@ -4,7 +4,8 @@ Python blocks run from the repository root, in a fresh interpreter each. Shell b
 with ``bash -e`` in a scratch folder, with ``deburr`` a shim for ``python -m diagrams.cli``
 of this checkout that adds ``--duration`` to ``deburr run`` (``README_TEST_DURATION_S``,
 default 2 s) and ``deburr demos`` (6 s: the demonstrations' first burr is 2.5 s after
-first contact, so shorter runs learn nothing) when the block gives none. Only ``pip
+first contact, so shorter runs learn nothing) when the block gives none; an automatic
+process cut short by that duration (outcome ``incomplete``, exit 1) passes. Only ``pip
 install`` (the test runs in the installed environment) and ``python -m pytest`` (this very
 suite) are skipped. The shell blocks run in order in one folder, as a reader would.
 """
@@ -17,20 +18,35 @@ from pathlib import Path
 
 import pytest
 
+from diagrams.cli import DEFAULT_SCENARIO
+
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 DURATION_S = os.environ.get("README_TEST_DURATION_S", "2")
 DEMOS_DURATION_S = "6"
 SKIP = (re.compile(r"^pip install\b"), re.compile(r"^python -m pytest\b"))
 
-SHIM = f"""#!/bin/sh
-sub="$1"
-case " $* " in *" --duration "*) exec "{sys.executable}" -m diagrams.cli "$@";; esac
-case "$sub" in
-  run) exec "{sys.executable}" -m diagrams.cli "$@" --duration "{DURATION_S}";;
-  demos) exec "{sys.executable}" -m diagrams.cli "$@" --duration "{DEMOS_DURATION_S}";;
-esac
-exec "{sys.executable}" -m diagrams.cli "$@"
+SHIM = f"""#!{sys.executable}
+import json, subprocess, sys
+from pathlib import Path
+args = sys.argv[1:]
+sub = args[0] if args else ""
+if "--duration" not in args and sub in ("run", "demos"):
+    args += ["--duration", "{DURATION_S}" if sub == "run" else "{DEMOS_DURATION_S}"]
+code = subprocess.run([sys.executable, "-m", "diagrams.cli", *args]).returncode
+if code == 1 and sub == "run":
+    # an automatic process cut short by the test's own --duration is "incomplete"
+    # (exit 1), not a failure of the block
+    names = [a for a in args[1:] if not a.startswith("-")]
+    out = Path(args[args.index("--out") + 1]) if "--out" in args else Path("out") / (
+        Path(names[0]).stem if names else "{DEFAULT_SCENARIO}")
+    try:
+        outcome = json.loads((out / "summary.json").read_text())["outcome"]
+    except (OSError, ValueError, KeyError):
+        outcome = ""
+    if outcome.startswith("incomplete: still in"):
+        code = 0
+sys.exit(code)
 """
 
 
@@ -94,7 +110,8 @@ def test_shell_blocks_run_in_order(tmp_path):
         assert res.returncode == 0, f"README.md line {line}: {script}\n{res.stderr[-3000:]}"
     # what the blocks promise: the default run, the demonstrations' database, the three
     # burr runs and their comparison
-    assert json.loads((work / "out/teleop_sine/summary.json").read_text())["outcome"] == "completed"
+    first = json.loads((work / f"out/{DEFAULT_SCENARIO}/summary.json").read_text())
+    assert first["kind"] == "auto" and first["outcome"].startswith("incomplete: still in")
     assert (work / "out/demos/reactions.sqlite").is_file()
     rows = json.loads((work / "out/compare/comparison.json").read_text())
     assert [r["kind"] for r in rows] == ["force_dmp", "force_pi", "teleop"]
