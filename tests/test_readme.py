@@ -27,21 +27,22 @@ DEMOS_DURATION_S = "6"
 SKIP = (re.compile(r"^pip install\b"), re.compile(r"^python -m pytest\b"))
 
 SHIM = f"""#!{sys.executable}
-import json, subprocess, sys
+import json, re, subprocess, sys
 from pathlib import Path
 args = sys.argv[1:]
 sub = args[0] if args else ""
 if "--duration" not in args and sub in ("run", "demos"):
     args += ["--duration", "{DURATION_S}" if sub == "run" else "{DEMOS_DURATION_S}"]
-code = subprocess.run([sys.executable, "-m", "diagrams.cli", *args]).returncode
-if code == 1 and sub == "run":
+res = subprocess.run([sys.executable, "-m", "diagrams.cli", *args], stdout=subprocess.PIPE,
+                     text=True)
+sys.stdout.write(res.stdout)
+code = res.returncode
+found = re.search(r"^outputs in (.+?)/? \\(", res.stdout, re.M)
+if code == 1 and sub == "run" and found:
     # an automatic process cut short by the test's own --duration is "incomplete"
     # (exit 1), not a failure of the block
-    names = [a for a in args[1:] if not a.startswith("-")]
-    out = Path(args[args.index("--out") + 1]) if "--out" in args else Path("out") / (
-        Path(names[0]).stem if names else "{DEFAULT_SCENARIO}")
     try:
-        outcome = json.loads((out / "summary.json").read_text())["outcome"]
+        outcome = json.loads((Path(found.group(1)) / "summary.json").read_text())["outcome"]
     except (OSError, ValueError, KeyError):
         outcome = ""
     if outcome.startswith("incomplete: still in"):
