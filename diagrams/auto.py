@@ -127,12 +127,18 @@ def options_of(scenario) -> AutoOptions:
     return AutoOptions(**{k: v for k, v in dataclasses.asdict(c).items() if k in names})
 
 
+#: mm/s, the hexapod's set velocity (VLS) in the automatic process: the H-824's top speed
+#: (thesis §3.2, models.hexapod.HexapodModel.max_velocity); the supervisor paces every
+#: cut, touch and ramp step at its pass's feed, so only the moves in the air go this fast
+HEXAPOD_VLS_MM_PER_S = 1.0
+
+
 def _with_process(scenario, o: AutoOptions):
     """A copy of ``scenario`` whose process runs at the options' speed, with the hexapod's
-    set velocity at the fastest feed a pass may get: the options' feed, or the top of the
-    feed network's range (0.6 mm/s, §8.4) when it picks the feeds (the supervisor paces
-    every cut at its own feed, models/supervisor_logic.py)."""
-    v = o.feed_rate_mm_per_s
+    set velocity at :data:`HEXAPOD_VLS_MM_PER_S` (or the options' feed if that is faster):
+    the travel, backward motions and retracts go at it, every cut at its own feed
+    (models/supervisor_logic.py paces them)."""
+    v = max(o.feed_rate_mm_per_s, HEXAPOD_VLS_MM_PER_S)
     if o.load_percent > 0:
         v = max(v, FEED_RANGE[1] * 1e3)
     pr = dataclasses.replace(scenario.process, feed_rate_mm_per_s=v,

@@ -202,7 +202,7 @@ def test_layer_feed_comes_from_the_network_and_paces_the_cut(tmp_path):
     want = FeedRateNetworks.load_default().feed_rate(20.0, m.layers[0], 30000.0)
     assert 0.2e-3 < want < 0.6e-3  # inside the range: the network decides, no clip
     assert m.feeds[0] == pytest.approx(0.2e-3) and m.feeds[1] == pytest.approx(want)
-    assert a.cell.models.hexapod.max_velocity == pytest.approx(0.6e-3)  # VLS: fastest feed
+    assert a.cell.models.hexapod.max_velocity == pytest.approx(1e-3)  # VLS: the H-824's top
     tp, pose = series["hexapod.pose_measured"]
     for name, feed in (("SEARCH", 0.2e-3), ("GRIND", want)):
         t0, t1, _ = next(s for s in state_spans(series) if s[2] == name)
