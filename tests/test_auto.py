@@ -154,11 +154,22 @@ def test_small_wall_completes_on_the_target_line(small_runs):
 
 
 def test_cleaning_pass_lowers_the_form_error(small_runs):
-    fe = {}
+    # §8.2: the cleaning pass lowers the form error (h_btm - h_up) and brings the surface
+    # toward the target line; compared on the cells both runs ground, at the surface's own
+    # 20 um resolution (the 9-point scan of a 4 mm piece rounds to 1 um and samples the
+    # same few cells in both)
+    out = {}
     for clean, (a, ctx, series) in small_runs.items():
         assert a.memory(ctx).state == "DONE"
-        fe[clean] = a.summary(ctx, series)["form_error_um"]["max"]
-    assert fe[True] < fe[False]
+        surf, before = a.surface(ctx), a.initial_surface
+        out[clean] = (surf.heights, (surf.heights < before.heights - 1e-9).all(axis=0),
+                      a.summary(ctx, series)["surface_vs_target"])
+    both = out[True][1] & out[False][1]
+    assert both.sum() >= 50
+    fe = {k: np.abs(h[1] - h[0])[both].max() for k, (h, _, _) in out.items()}
+    assert fe[True] < 0.9 * fe[False], fe
+    assert out[True][2]["max_above_um"] < out[False][2]["max_above_um"]
+    assert out[True][2]["mean_um"] < out[False][2]["mean_um"]
 
 
 def test_safe_stop_on_hexapod_refusal(tmp_path):
