@@ -136,17 +136,25 @@ def test_small_wall_completes_on_the_target_line(small_runs):
     assert s["outcome"] == "completed" and s["collisions"] == 0
     # every cell ground along the passes lies within [-20, +70] um of the target line:
     # the tool deflection leaves up to the Table 8.1 form errors (57-66.5 um) above it
-    # every cell ground along the passes lies within what the last pass's largest force
-    # explains: above the target by at most the btm line's deflection plus the structural
-    # loop's give (the material a deflected tool leaves, §7.1), below it by at most the
-    # piezo's compression under that force (the E-610 servo overshoots as the load drops)
+    # every cell ground along the passes lies within what the forces explain: above the
+    # target by at most the btm line's deflection plus the structural loop's give at the
+    # last pass's largest force (the material a deflected tool leaves, §7.1), below it by
+    # at most the piezo's compression under the largest cutting force (the E-610 servo
+    # overshoots as the load drops)
     dev = s["surface_vs_target"]
     mod = a.cell.models
     f_last = last_pass_force(series)
     assert 1.0 < f_last < a.plan.limit(a.plan.layer_sizes[0])
     _, dz_btm, _, _ = mod.tool.deflection(f_last, f_last / 3)
     above = dz_btm + f_last / mod.contact_stiffness
-    below = f_last / mod.piezo.stiffness
+    # any earlier pass may have dug below the line as its load dropped: the largest
+    # cutting force bounds it
+    td, fd = series["display.forces"]
+    cut = np.zeros(td.size, bool)
+    for t0, t1, name in state_spans(series):
+        if name in ("SEARCH", "GRIND", "CLEANING"):
+            cut |= (td >= t0) & (td <= t1)
+    below = float(fd[cut, 0].max()) / mod.piezo.stiffness
     assert 0.0 < dev["max_above_um"] <= above * 1e6, (dev, above)
     assert dev["max_below_um"] <= below * 1e6, (dev, below)
     assert dev["mean_um"] > 0.0  # on the whole the deflected tool leaves material
