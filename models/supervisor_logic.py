@@ -380,11 +380,14 @@ class SupervisorLogic:
     def depth_met(self, m: Memory, y: float) -> float:
         """Depth of cut (m) the tool meets ahead of ``y`` at the pass level by the map
         (module docstring): the largest height above the level of the material the tool's
-        circle engages (above the circle's sag there), over the bins one to
-        ``tool_radius`` ahead (the bin under the tool holds this pass's own record). On a
-        flat layer that is the layer's depth; at a face it is the face's height once the
-        circle reaches it. 0 where the map knows nothing or nothing is engaged."""
-        mat = m.material
+        circle engages (above the circle's sag there), over the bins from the one under the
+        tool to ``tool_radius`` ahead, as the earlier passes left them
+        (``Memory.material_before``: the limit must not fall while the tool still cuts
+        what lies under it, e.g. at the workpiece's end). On a flat layer that is the
+        layer's depth; at a face it is the face's height once the circle reaches it. 0
+        where the map knows nothing or nothing is engaged."""
+        # what the earlier passes left: the material under the tool and ahead of it
+        mat = m.material_before or m.material
         if not mat:
             return 0.0
         i, d, n = self._bin(y), (1 if m.direction > 0 else -1), self._map_n
@@ -392,7 +395,7 @@ class SupervisorLogic:
         if m.met_cache[:3] == key:  # bins ahead change only when the tool moves on
             return m.met_cache[3]
         best, lv = -math.inf, m.level
-        for k in range(1, self._reach + 1):
+        for k in range(self._reach + 1):
             j = i + d * k
             if j < 0 or j >= n:
                 break

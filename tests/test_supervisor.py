@@ -111,7 +111,7 @@ def _set_map(lg, m, heights: dict, **kw):
     for y, h in heights.items():
         mat[lg._bin(y)] = h
     import dataclasses
-    return dataclasses.replace(m, material=tuple(mat), **kw)
+    return dataclasses.replace(m, material=tuple(mat), material_before=tuple(mat), **kw)
 
 
 def test_depth_met_sees_a_face_ahead_through_the_tool_circle():
@@ -126,12 +126,19 @@ def test_depth_met_sees_a_face_ahead_through_the_tool_circle():
         assert lg.depth_met(m, 2.0e-3 - x) == pytest.approx(300e-6, abs=1e-9)
     assert lg.depth_met(m, 2.0e-3 - 1.1e-3) == 0.0  # the circle is 330 um above it there
     assert lg.depth_met(m, 2.0e-3 - 1.2 * r) == 0.0  # beyond the circle's reach
-    assert lg.depth_met(m, 2.0e-3) == 0.0  # the bin under the tool is this pass's own
+    # under the tool the material the earlier passes left still counts (the tool cuts
+    # it), and this pass's own records do not lower it
+    assert lg.depth_met(m, 2.0e-3) == pytest.approx(300e-6, abs=1e-9)
+    import dataclasses
+    own = dataclasses.replace(m, material=(0.0,) * len(m.material), met_cache=())
+    assert lg.depth_met(own, 2.0e-3) == pytest.approx(300e-6, abs=1e-9)
+    assert lg.depth_met(m, 2.0e-3 + 0.2e-3) == 0.0  # past the face: nothing ahead or under
     # a -Y pass looks the other way
     import dataclasses
     back = dataclasses.replace(m, direction=-1.0, met_cache=())
     assert lg.depth_met(back, 2.5e-3) == pytest.approx(300e-6, abs=1e-9)
     assert lg.depth_met(back, 1.5e-3) == 0.0
+    assert lg.depth_met(back, 2.0e-3) == pytest.approx(300e-6, abs=1e-9)
 
 
 def test_the_limit_follows_the_depth_the_tool_meets():
