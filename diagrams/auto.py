@@ -9,10 +9,11 @@ around it, a force estimator (eq. 6.1-6.4) and the supervisor (systems/superviso
 ``.summary(ctx, series)`` (the run's summary additions, issue 7 part 6) and
 ``.write_outputs(out, series, ctx)`` (plots, the state graph).
 
-``AutoOptions`` are the controller settings (the scenario's ``!AutoDeburr`` tag once the
-typed scenarios land): process ``layers`` | ``zigzag``, ``depth_of_cut_um`` (target line
-below the lower touch), ``feed_rate_mm_per_s``, ``spindle_speed_rpm`` (they replace the
-scenario's ``process`` values: the hexapod's set velocity is the feed rate, §6.1.1),
+``AutoOptions`` are the controller settings (the scenario's ``!AutoDeburr`` tag):
+process ``layers`` | ``zigzag``, ``depth_of_cut_um`` (target line below the lower touch),
+``feed_rate_mm_per_s``, ``spindle_speed_rpm`` (they replace the scenario's ``process``
+values; the supervisor paces its cuts at the feed and the hexapod's set velocity is
+:data:`HEXAPOD_VLS_MM_PER_S`), ``load_percent`` (the feed network's desired load, §9.5),
 ``last_layer_um`` (0: §9.4's rule alone), ``cleaning_pass``, ``end_y_mm`` (P_end; 0:
 the workpiece's end), ``limit_scale`` (on the Table 8.3 limit, docs/assumptions.md).
 

@@ -106,7 +106,7 @@ class AutoDeburr:
     """Automatic deburring of an unknown workpiece (§9-10, diagrams/auto.py): the
     supervisor's process ``layers`` (backward DMP motions, §9) or ``zigzag`` (§10.1).
     ``depth_of_cut_um``: target line below the lower touch; ``feed_rate_mm_per_s`` and
-    ``spindle_speed_rpm`` replace ``process``'s (the hexapod's set velocity is the feed);
+    ``spindle_speed_rpm`` replace ``process``'s (the supervisor paces its cuts at the feed);
     ``last_layer_um``: the last layer's depth (0: §9.4's rule alone); ``end_y_mm``: P_end
     (0: the workpiece's end); ``limit_scale``: on the Table 8.3 force limit;
     ``load_percent``: the desired spindle load for the feed-rate network (§9.5)."""

@@ -196,7 +196,8 @@ class ProcessPlan:
 
     y_start, y_end: P_start and P_end (m). depth_of_cut: target line below the lower
     touch (m). last_layer: required last layer depth (m) or None. spindle_speed: rad/s.
-    feed: m/s (the hexapod's set velocity). process: "layers" or "zigzag".
+    feed: m/s, of the search, the touches and the cleaning pass (layers: ``feed_for``; the
+    supervisor paces its cuts at it, :data:`PACED`). process: "layers" or "zigzag".
     cleaning_pass: bool. tool_offset: (y, z) m from hexapod pose to tool bottom.
     tool_radius: m. limit_scale, guard: see module docstring. max_repeats: per level.
     y_edge: the workpiece's front edge (m), known from its mounting: passes at the levels
@@ -455,9 +456,9 @@ class SupervisorLogic:
 
     def _pace(self, m: Memory, fresh: bool = False) -> Memory:
         """Move the sent command ``out`` toward the goal ``cmd``: at the pass's feed along
-        the straight line while touching, cutting and stepping (the hexapod's set velocity
-        is the fastest feed; §9.5 picks a feed per pass), at once otherwise (the hexapod
-        moves there at its set velocity)."""
+        the straight line while touching, cutting and stepping (§9.5 picks a feed per
+        pass; the hexapod's set velocity is at least the fastest feed), at once otherwise
+        (the hexapod moves there at its set velocity)."""
         out, cmd = m.out, m.cmd
         if out == cmd:
             return m

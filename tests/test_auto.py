@@ -175,6 +175,8 @@ def test_cleaning_pass_lowers_the_form_error(small_runs):
     both = out[True][1] & out[False][1]
     assert both.sum() >= 50
     fe = {k: np.abs(h[1] - h[0])[both].max() for k, (h, _, _) in out.items()}
+    # measured 43 against 61 um (30 % lower); at least 10 % asked: more than the 3-9 % a
+    # cleaning pass gives on the flat chapter-8 pieces, less than the thesis's 39-72 %
     assert fe[True] < 0.9 * fe[False], fe
     assert out[True][2]["max_above_um"] < out[False][2]["max_above_um"]
     assert out[True][2]["mean_um"] < out[False][2]["mean_um"]
@@ -227,4 +229,6 @@ def test_layer_feed_comes_from_the_network_and_paces_the_cut(tmp_path):
         t0, t1, _ = next(s for s in state_spans(series) if s[2] == name)
         sel = (tp > t0 + 0.2) & (tp < min(t1, t0 + 2.0) - 0.2)
         v = np.diff(pose[sel, 1]) / np.diff(tp[sel])
+        # the hexapod (1 mm/s) follows the paced command within a tick: the speed is the
+        # feed to the F/T-free kinematics' 2 % (sampling of a 1 ms log at 0.2-0.6 um/tick)
         assert np.median(v) == pytest.approx(feed, rel=0.02), name
