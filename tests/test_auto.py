@@ -229,6 +229,6 @@ def test_layer_feed_comes_from_the_network_and_paces_the_cut(tmp_path):
         t0, t1, _ = next(s for s in state_spans(series) if s[2] == name)
         sel = (tp > t0 + 0.2) & (tp < min(t1, t0 + 2.0) - 0.2)
         v = np.diff(pose[sel, 1]) / np.diff(tp[sel])
-        # the hexapod (1 mm/s) follows the paced command within a tick: the speed is the
-        # feed to the F/T-free kinematics' 2 % (sampling of a 1 ms log at 0.2-0.6 um/tick)
+        # the hexapod (1 mm/s) follows the paced command within a tick, so the median speed
+        # is the feed; 2 % leaves room for the 1 ms log's sampling of 0.2-0.6 um steps
         assert np.median(v) == pytest.approx(feed, rel=0.02), name
